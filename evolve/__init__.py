@@ -1,0 +1,1 @@
+"""Evolution CLI and API."""

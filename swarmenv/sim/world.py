@@ -1,0 +1,151 @@
+"""One pymunk world: arena walls, top-down ground friction, force-limited differential-drive robots."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pymunk
+
+__all__ = ["Body", "RobotSpec", "World"]
+
+Body = pymunk.Body
+
+# Collision categories, used by rendering and by contact queries.
+ROBOT, BLOCK, WALL = 1, 2, 3
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """Physical parameters of a differential-drive robot."""
+
+    radius: float = 0.15
+    """Body radius in metres."""
+    mass: float = 0.7
+    """Mass in kilograms."""
+    max_speed: float = 0.5
+    """Speed in m/s with both wheels at full drive."""
+    wheel_base: float = 0.225
+    """Distance between the wheels in metres."""
+    max_force: float = 5.0
+    """Largest force the drive can exert (N): what the robot can push with."""
+    friction: float = 0.5
+    """Surface friction coefficient of the robot's shell."""
+
+
+class World:
+    """A ``pymunk.Space`` with walls, ground friction and robots driven through control bodies.
+
+    Ground friction is top-down, as in pymunk's tank example: every dynamic body is tied
+    to the static body (or to its kinematic control body, for robots) by a ``PivotJoint``
+    and a ``GearJoint`` with ``max_bias = 0``, so the joints only cancel velocity, with at
+    most ``max_force``.
+    """
+
+    def __init__(self, width: float, height: float, *, iterations: int = 10,
+                 wall_thickness: float = 0.05) -> None:
+        self.width = float(width)
+        self.height = float(height)
+        self.space = pymunk.Space()
+        self.space.iterations = iterations
+        self.space.gravity = (0.0, 0.0)
+        static = self.space.static_body
+        corners = [(0, 0), (width, 0), (width, height), (0, height)]
+        for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
+            seg = pymunk.Segment(static, a, b, wall_thickness)
+            seg.friction = 0.0
+            seg.collision_type = WALL
+            self.space.add(seg)
+        self.robots: list[pymunk.Body] = []
+        self.controls: list[pymunk.Body] = []
+        self.blocks: list[pymunk.Body] = []
+        self._block_friction: list[tuple[pymunk.Constraint, pymunk.Constraint]] = []
+
+    def add_robot(self, spec: RobotSpec, position: tuple[float, float], angle: float) -> int:
+        """Add a robot and its control body; returns the robot's index."""
+        moment = pymunk.moment_for_circle(spec.mass, 0.0, spec.radius)
+        body = pymunk.Body(spec.mass, moment)
+        body.position = position
+        body.angle = angle
+        shape = pymunk.Circle(body, spec.radius)
+        shape.friction = spec.friction
+        shape.collision_type = ROBOT
+        control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        control.position = position
+        control.angle = angle
+        pivot = pymunk.PivotJoint(control, body, (0, 0), (0, 0))
+        pivot.max_bias = 0.0
+        pivot.max_force = spec.max_force
+        gear = pymunk.GearJoint(control, body, 0.0, 1.0)
+        gear.max_bias = 0.0
+        # A wheel pushing with max_force at half the wheel base bounds the turning torque.
+        gear.max_force = spec.max_force * spec.wheel_base / 2
+        self.space.add(body, shape, control, pivot, gear)
+        self.robots.append(body)
+        self.controls.append(control)
+        return len(self.robots) - 1
+
+    def add_block(self, size: float, mass: float, position: tuple[float, float], angle: float,
+                  friction_force: float, friction_torque: float,
+                  surface_friction: float = 0.5) -> int:
+        """Add a square block held by ground friction; returns the block's index."""
+        body = pymunk.Body(mass, pymunk.moment_for_box(mass, (size, size)))
+        body.position = position
+        body.angle = angle
+        shape = pymunk.Poly.create_box(body, (size, size))
+        shape.friction = surface_friction
+        shape.collision_type = BLOCK
+        static = self.space.static_body
+        pivot = pymunk.PivotJoint(static, body, (0, 0), (0, 0))
+        pivot.max_bias = 0.0
+        pivot.max_force = friction_force
+        gear = pymunk.GearJoint(static, body, 0.0, 1.0)
+        gear.max_bias = 0.0
+        gear.max_force = friction_torque
+        self.space.add(body, shape, pivot, gear)
+        self.blocks.append(body)
+        self._block_friction.append((pivot, gear))
+        return len(self.blocks) - 1
+
+    def freeze_block(self, index: int, position: tuple[float, float], angle: float) -> None:
+        """Make a block static at the given pose (it never moves again)."""
+        body = self.blocks[index]
+        present = set(self.space.constraints)
+        for joint in body.constraints:
+            if joint in present:  # robots' grips may have been removed already
+                self.space.remove(joint)
+        body.body_type = pymunk.Body.STATIC
+        body.position = position
+        body.angle = angle
+        self.space.reindex_shapes_for_body(body)
+
+    def pin(self, a: pymunk.Body, b: pymunk.Body, world_point: tuple[float, float],
+            max_force: float = float("inf"), rigid: bool = True) -> tuple[pymunk.Constraint, ...]:
+        """Join two bodies at a world point (a gripper or an attachment).
+
+        ``rigid`` also locks their relative angle, so a robot holding a block cannot swing
+        into it; the two bodies stop colliding with each other while joined.
+        """
+        pivot = pymunk.PivotJoint(a, b, world_point)
+        pivot.max_force = max_force
+        pivot.collide_bodies = False
+        joints: tuple[pymunk.Constraint, ...] = (pivot,)
+        if rigid:
+            gear = pymunk.GearJoint(a, b, b.angle - a.angle, 1.0)
+            gear.max_force = max_force
+            gear.collide_bodies = False
+            joints = (pivot, gear)
+        self.space.add(*joints)
+        return joints
+
+    def unpin(self, joints: tuple[pymunk.Constraint, ...]) -> None:
+        """Remove joints made by :meth:`pin` (those already gone are skipped)."""
+        present = set(self.space.constraints)
+        for joint in joints:
+            if joint in present:
+                self.space.remove(joint)
+
+    def step(self, dt: float, substeps: int = 1) -> None:
+        """Advance the physics by ``dt`` seconds in ``substeps`` equal sub-steps."""
+        h = dt / substeps
+        for _ in range(substeps):
+            self.space.step(h)
