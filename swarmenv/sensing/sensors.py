@@ -127,6 +127,7 @@ class SensorBank:
             out = out[..., self._inverse]
         if not self.enabled.all():
             out[..., ~self.enabled] = 0.0
-        if not scene.robot_active.all():
-            out[~scene.robot_active] = 0.0
+        active = np.asarray(scene.robot_active, dtype=bool)
+        if not active.all():
+            out[~active] = 0.0
         return out

@@ -7,6 +7,12 @@ from collections.abc import Sequence
 import numpy as np
 import pymunk.batch as pb
 
+try:  # pymunk's own cffi handles: lets a batch call skip per-call set-up (see _Caller)
+    from pymunk._chipmunk_cffi import ffi as _ffi
+    from pymunk._chipmunk_cffi import lib as _lib
+except ImportError:  # pragma: no cover - other pymunk builds fall back to the public API
+    _ffi = _lib = None
+
 from swarmenv.sim.world import World
 
 __all__ = ["WorldBatch"]
@@ -28,6 +34,41 @@ _VEL = _cols(_GET_LAYOUT, pb.BodyFields.VELOCITY)
 _AVEL = _GET_LAYOUT[pb.BodyFields.ANGULAR_VELOCITY][0]
 _SVEL = _cols(_SET_LAYOUT, pb.BodyFields.VELOCITY)
 _SAVEL = _SET_LAYOUT[pb.BodyFields.ANGULAR_VELOCITY][0]
+
+
+class _Caller:
+    """One world's ``get_space_bodies`` / ``set_space_bodies`` with the call data made once.
+
+    ``pymunk.batch`` builds a ``pmBatchedData`` struct and looks the iterator up on every
+    call; at hundreds of worlds a step that set-up costs as much as the copying itself.
+    """
+
+    def __init__(self, space, fields: pb.BodyFields, buf: pb.Buffer, setter: bool) -> None:
+        self.space, self.fields, self.buf, self.setter = space, fields, buf, setter
+        if _lib is not None:
+            name = "pmSpaceBodySetIteratorFuncBatched" if setter else \
+                "pmSpaceBodyGetIteratorFuncBatched"
+            self._fn = _ffi.addressof(_lib, name)
+            self._data = _ffi.new("pmBatchedData *")
+            self._data.fields = fields.value
+            self._data.floatArray = buf._float_arr
+            self._data.intArray = buf._int_arr
+            self._space = space._space
+            self._arr = buf._float_arr
+            self._n = buf._float_arr.num
+
+    def __call__(self) -> None:
+        if _lib is None:
+            if self.setter:
+                pb.set_space_bodies(self.space, self.fields, self.buf)
+            else:
+                self.buf.clear()
+                pb.get_space_bodies(self.space, self.fields, self.buf)
+            return
+        self._arr.num = 0
+        _lib.cpSpaceEachBody(self._space, self._fn, self._data)
+        if self.setter:
+            self._arr.num = self._n
 
 
 class WorldBatch:
@@ -61,6 +102,9 @@ class WorldBatch:
             sb.set_float_buf(self._set_mem[i])
             self._get_bufs.append(gb)
             self._set_bufs.append(sb)
+        space = [w.space for w in self.worlds]
+        self._getters = [_Caller(sp, _GET, gb, False) for sp, gb in zip(space, self._get_bufs, strict=True)]
+        self._setters = [_Caller(sp, _SET, sb, True) for sp, sb in zip(space, self._set_bufs, strict=True)]
         # rows[b, j]: native row of canonical body j (robots, then controls, then blocks).
         self.rows = np.zeros((b, 2 * self.n_robots + self.n_blocks), dtype=np.intp)
         self.reindex(range(b))
@@ -80,16 +124,12 @@ class WorldBatch:
 
     def read(self) -> None:
         """Pull every world's bodies into :attr:`raw` (one C call a world)."""
-        get = pb.get_space_bodies
-        for w, buf in zip(self.worlds, self._get_bufs, strict=True):
-            buf.clear()
-            get(w.space, _GET, buf)
+        for get in self._getters:
+            get()
 
     def read_world(self, i: int) -> None:
         """Pull one world's bodies into its row of :attr:`raw`."""
-        buf = self._get_bufs[i]
-        buf.clear()
-        pb.get_space_bodies(self.worlds[i].space, _GET, buf)
+        self._getters[i]()
 
     def _gather(self, lo: int, hi: int) -> np.ndarray:
         return self.raw[self._bi, self.rows[:, lo:hi]]
@@ -112,14 +152,16 @@ class WorldBatch:
         The other bodies get back the velocities read by the last :meth:`read`, so
         call this right after ``read`` and before stepping.
         """
-        self._set[:, :, _SVEL] = self.raw[:, :, _VEL]
-        self._set[:, :, _SAVEL] = self.raw[:, :, _AVEL]
+        if _SAVEL == 2 and _AVEL == _VEL.stop:  # velocities are adjacent in both layouts
+            self._set[:] = self.raw[:, :, _VEL.start:_AVEL + 1]
+        else:  # pragma: no cover - another pymunk's packing order
+            self._set[:, :, _SVEL] = self.raw[:, :, _VEL]
+            self._set[:, :, _SAVEL] = self.raw[:, :, _AVEL]
         rows = self.rows[:, self.n_robots:2 * self.n_robots]
         self._set[self._bi, rows, _SVEL] = velocity
         self._set[self._bi, rows, _SAVEL] = angular_velocity
-        put = pb.set_space_bodies
-        for w, buf in zip(self.worlds, self._set_bufs, strict=True):
-            put(w.space, _SET, buf)
+        for put in self._setters:
+            put()
 
     def step(self, dt: float, substeps: int = 1) -> None:
         """Step every world."""

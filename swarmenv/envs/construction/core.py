@@ -206,19 +206,21 @@ class ConstructionCore:
         gap, front = touching(self.robot_xy, self.robot_angle, cfg.robot_radius, self.block_xy,
                               self.block_angle, self.block_state, cfg.block_size,
                               cfg.touch_distance)
-        self.touched |= (gap <= cfg.touch_distance) & (self.block_state[:, None, :] == FREE)
+        if cfg.fitness == "watson":  # only the minimal-sensor fitness counts block finds
+            self.touched |= (gap <= cfg.touch_distance) & (self.block_state[:, None, :] == FREE)
         return front
 
     # --------------------------------------------------------------- attaching
     def _attach(self, front: np.ndarray) -> None:
         cfg = self.config
-        side = self.block_side[:, None, :]
-        cand = ((front >= 0) & (self.robot_block[:, :, None] < 0)
-                & (self.backoff_left[:, :, None] == 0)
-                & (self.block_state[:, None, :] == FREE)
-                & (self.block_attached < self.block_need)[:, None, :]
-                & ((side < 0) | (side == front)))
-        for b, r, k in zip(*np.nonzero(cand), strict=True):
+        # few fronts touch a block at any time: filter that sparse list, not [B, R, K] arrays
+        bs, rs, ks = np.nonzero(front >= 0)
+        side = self.block_side[bs, ks]
+        keep = ((self.robot_block[bs, rs] < 0) & (self.backoff_left[bs, rs] == 0)
+                & (self.block_state[bs, ks] == FREE)
+                & (self.block_attached[bs, ks] < self.block_need[bs, ks])
+                & ((side < 0) | (side == front[bs, rs, ks])))
+        for b, r, k in zip(bs[keep], rs[keep], ks[keep], strict=True):
             if (self.robot_block[b, r] >= 0 or self.block_attached[b, k] >= self.block_need[b, k]
                     or self.block_side[b, k] not in (-1, front[b, r, k])):
                 continue
