@@ -30,11 +30,22 @@ def bench_batched(task: str, morphology: str, n_worlds: int, steps: int, seed: i
     shape = (n_worlds, env.n_robots, 2)
     for _ in range(3):  # JIT warm-up and first contacts
         env.step(rng.random(shape))
-    actions = [rng.random(shape) for _ in range(steps)]
-    it = iter(actions)
-    env_s = _time(lambda: env.step(next(it)), steps)
     io, cfg = env.core.io, env.config
-    bare_s = _time(lambda: io.step(cfg.dt, cfg.substeps), steps)  # same worlds, still driving
+    env_s = bare_s = 0.0
+    # alternate short rounds so both timings see the same evolving worlds
+    for _ in range(max(1, steps // 5)):
+        acts = [rng.random(shape) for _ in range(5)]
+        t0 = time.perf_counter()
+        for a in acts:
+            env.step(a)
+        t1 = time.perf_counter()
+        for _ in range(5):
+            io.step(cfg.dt, cfg.substeps)  # bare physics: the robots keep their last drive
+        t2 = time.perf_counter()
+        env_s += t1 - t0
+        bare_s += t2 - t1
+    n = 5 * max(1, steps // 5)
+    env_s, bare_s = env_s / n, bare_s / n
     robot_steps = n_worlds * env.n_robots
     return {"worlds": n_worlds, "env_ms": env_s * 1e3, "bare_ms": bare_s * 1e3,
             "ratio": env_s / bare_s, "robot_steps_per_s": robot_steps / env_s}

@@ -191,3 +191,18 @@ def test_bad_input_names_what_was_wrong():
         batch.step(np.ones((2, 15)))
     with pytest.raises(ValueError, match="one seed per world"):
         batch.reset(seed=[1, 2, 3])
+
+
+def test_zone_bookkeeping_matches_the_block_states():
+    env = swarmenv.batched_env("construction-level1", n_worlds=6, morphology=3)
+    env.reset(seed=9)
+    for _ in range(500):
+        env.step(np.ones((6, env.n_robots, 2)))
+    core = env.core
+    in_zone = core.block_state == 2
+    recount = np.stack([(in_zone & (core.block_type == t)).sum(axis=1) for t in range(3)], axis=1)
+    np.testing.assert_array_equal(env.counts(), recount)
+    zones = [len(set(z[z >= 0].tolist())) for z in core.block_zone]
+    np.testing.assert_array_equal(core.n_zones(), zones)
+    assert recount.sum() > 0
+    assert ((core.block_zone >= 0) == in_zone).all()

@@ -82,12 +82,14 @@ def _ray_entry(geom, px, py, dx, dy, g0, g1, g2, g3, g4):
 def _scan_sensors(dist, kind, robots_seen, need_seen, free_seen, b, i,
                   geom, g0, g1, g2, g3, g4, overlap, dq, ux, uy,
                   mask_bit, obj_kind, is_robot, is_free, need,
-                  px, py, ch, sh, radius,
-                  s_range, s_mask, s_full, s_cos_half, s_axis, s_left, s_right):
+                  px, py, ch, sh, radius, cdx, cdy, sin_a, cos_a,
+                  s_range, s_mask, s_full, s_cos_half, s_sin_half, s_axis, s_left, s_right):
     """Fold one object into every sensor of robot (b, i).
 
     `dq` is the centre-to-closest-point distance, (ux, uy) the unit direction to that point in
-    the robot frame; both are computed once per robot–object pair by the caller.
+    the robot frame; both are computed once per robot–object pair by the caller. (cdx, cdy)
+    is the unit direction to the object's bounding circle, which subtends ±a (sin_a, cos_a;
+    cos_a = −1 when the robot is inside it) and lets most cones reject the object cheaply.
     """
     counted = is_robot or is_free
     lower = max(dq - radius, 0.0)  # no point of the object is closer than this
@@ -95,6 +97,11 @@ def _scan_sensors(dist, kind, robots_seen, need_seen, free_seen, b, i,
         rng = s_range[s]
         if lower > rng:
             continue
+        # bounding circle wholly outside the cone (|angle to axis| > half + a, half + a < π)
+        if not s_full[s] and s_cos_half[s] > -cos_a:
+            cos_lim = s_cos_half[s] * cos_a - s_sin_half[s] * sin_a
+            if cdx * s_axis[s, 0] + cdy * s_axis[s, 1] < cos_lim:
+                continue
         visible = (s_mask[s] & mask_bit) != 0
         # Exact cone work is only worth it if the object is counted or could become closest.
         if not counted and not (visible and lower < dist[b, i, s]):
@@ -132,14 +139,36 @@ def _scan_sensors(dist, kind, robots_seen, need_seen, free_seen, b, i,
             kind[b, i, s] = obj_kind
 
 
+@numba.njit(cache=True, fastmath=False)
+def _contact(lx, ly, hx, hy, radius, hs, eps):
+    """(gap, front side) of a robot at (lx, ly) heading (hx, hy), both in a block's frame."""
+    ex = lx - min(max(lx, -hs), hs)
+    ey = ly - min(max(ly, -hs), hs)
+    gap = max(math.sqrt(ex * ex + ey * ey) - radius, 0.0)
+    fx = lx + radius * hx
+    fy = ly + radius * hy
+    ex = fx - min(max(fx, -hs), hs)
+    ey = fy - min(max(fy, -hs), hs)
+    if ex * ex + ey * ey > eps * eps:
+        return gap, SIDE_NONE
+    # the square's half-sizes are equal, so the dominant local coordinate picks the side
+    if abs(fx) >= abs(fy):
+        return gap, SIDE_LEFT if fx < 0.0 else SIDE_RIGHT
+    return gap, SIDE_UP if fy > 0.0 else SIDE_DOWN
+
+
 @numba.njit(parallel=True, cache=True, fastmath=False)
 def _cone_query_kernel(robot_xy, robot_angle, robot_active, radius,
                        block_xy, block_angle, block_state, block_type, block_need, block_size,
                        width, height,
-                       s_range, s_mask, s_full, s_cos_half, s_axis, s_left, s_right):
+                       s_range, s_mask, s_full, s_cos_half, s_sin_half, s_axis, s_left, s_right,
+                       want_contacts, contact_eps, contact_max_gap):
     n_worlds, n_robots = robot_angle.shape
     n_blocks = block_state.shape[1]
     n_sensors = s_range.shape[0]
+    nc = n_worlds if want_contacts else 0
+    contact_gap = np.full((nc if contact_max_gap >= 0.0 else 0, n_robots, n_blocks), np.inf)
+    front = np.full((nc, n_robots, n_blocks), SIDE_NONE, np.int8)
     dist = np.full((n_worlds, n_robots, n_sensors), np.inf)
     kind = np.zeros((n_worlds, n_robots, n_sensors), np.int8)
     robots_seen = np.zeros((n_worlds, n_robots, n_sensors), np.int32)
@@ -151,7 +180,10 @@ def _cone_query_kernel(robot_xy, robot_angle, robot_active, radius,
         max_range = max(max_range, s_range[s])
         mask_any |= s_mask[s]
     hs = 0.5 * block_size
-    block_reach2 = (max_range + radius + hs * math.sqrt(2.0)) ** 2
+    block_rho = hs * math.sqrt(2.0)
+    block_reach2 = (max_range + radius + block_rho) ** 2
+    # beyond this centre distance neither a gap <= max_gap nor a front contact <= eps can occur
+    contact_reach2 = (radius + block_rho + max(contact_max_gap, contact_eps)) ** 2
     robot_reach2 = (max_range + 2.0 * radius) ** 2
     # walls as half-planes {x : n·x >= c}; arrays because parfors cannot capture nested tuples
     wall_nx = np.array([-1.0, 1.0, 0.0, 0.0])
@@ -173,14 +205,33 @@ def _cone_query_kernel(robot_xy, robot_angle, robot_active, radius,
             if st == 0:
                 continue
             is_free = st == 1
-            if not is_free and (mask_any & MASK_ZONE_BLOCK) == 0:
-                continue  # zone blocks feed no count, so only a sensor seeing them needs them
             cx = block_xy[b, k, 0]
             cy = block_xy[b, k, 1]
             ox = px - cx
             oy = py - cy
-            if ox * ox + oy * oy > block_reach2:
+            dc2 = ox * ox + oy * oy
+            if want_contacts and dc2 <= contact_reach2:
+                cb = math.cos(block_angle[b, k])
+                sb = math.sin(block_angle[b, k])
+                g, side = _contact(cb * ox + sb * oy, -sb * ox + cb * oy, cb * ch + sb * sh,
+                                   -sb * ch + cb * sh, radius, hs, contact_eps)
+                if contact_max_gap >= 0.0:
+                    contact_gap[b, i, k] = g
+                front[b, i, k] = side
+            if not is_free and (mask_any & MASK_ZONE_BLOCK) == 0:
+                continue  # zone blocks feed no count, so only a sensor seeing them needs them
+            if dc2 > block_reach2:
                 continue
+            dc = math.sqrt(dc2)
+            cdx = 0.0
+            cdy = 0.0
+            sin_a = 0.0
+            cos_a = -1.0
+            if dc > block_rho:
+                cdx = -(ch * ox + sh * oy) / dc
+                cdy = -(-sh * ox + ch * oy) / dc
+                sin_a = block_rho / dc
+                cos_a = math.sqrt(1.0 - sin_a * sin_a)
             cb = math.cos(block_angle[b, k])
             sb = math.sin(block_angle[b, k])
             lx = cb * ox + sb * oy
@@ -203,8 +254,8 @@ def _cone_query_kernel(robot_xy, robot_angle, robot_active, radius,
             _scan_sensors(dist, kind, robots_seen, need_seen, free_seen, b, i,
                           _GEOM_SQUARE, cx, cy, hs, cb, sb, overlap, dq, ux, uy,
                           bit, KIND_BLOCK_A + block_type[b, k], False, is_free, block_need[b, k],
-                          px, py, ch, sh, radius,
-                          s_range, s_mask, s_full, s_cos_half, s_axis, s_left, s_right)
+                          px, py, ch, sh, radius, cdx, cdy, sin_a, cos_a,
+                          s_range, s_mask, s_full, s_cos_half, s_sin_half, s_axis, s_left, s_right)
 
         for j in range(n_robots):
             if j == i or not robot_active[b, j]:
@@ -221,15 +272,19 @@ def _cone_query_kernel(robot_xy, robot_angle, robot_active, radius,
             ux = 0.0
             uy = 0.0
             dq = 0.0
+            sin_a = 0.0
+            cos_a = -1.0
             if not overlap:
                 dq = dc - radius
                 ux = (ch * mx + sh * my) / dc
                 uy = (-sh * mx + ch * my) / dc
+                sin_a = radius / dc
+                cos_a = math.sqrt(1.0 - sin_a * sin_a)
             _scan_sensors(dist, kind, robots_seen, need_seen, free_seen, b, i,
                           _GEOM_CIRCLE, cx, cy, radius, 0.0, 0.0, overlap, dq, ux, uy,
                           MASK_ROBOT, KIND_ROBOT, True, False, 0,
-                          px, py, ch, sh, radius,
-                          s_range, s_mask, s_full, s_cos_half, s_axis, s_left, s_right)
+                          px, py, ch, sh, radius, ux, uy, sin_a, cos_a,
+                          s_range, s_mask, s_full, s_cos_half, s_sin_half, s_axis, s_left, s_right)
 
         if (mask_any & MASK_WALL) == 0:
             continue
@@ -246,10 +301,10 @@ def _cone_query_kernel(robot_xy, robot_angle, robot_active, radius,
             _scan_sensors(dist, kind, robots_seen, need_seen, free_seen, b, i,
                           _GEOM_HALFPLANE, nx, ny, gap, 0.0, 0.0, overlap, dq, ux, uy,
                           MASK_WALL, KIND_WALL, False, False, 0,
-                          px, py, ch, sh, radius,
-                          s_range, s_mask, s_full, s_cos_half, s_axis, s_left, s_right)
+                          px, py, ch, sh, radius, 0.0, 0.0, 0.0, -1.0,
+                          s_range, s_mask, s_full, s_cos_half, s_sin_half, s_axis, s_left, s_right)
 
-    return dist, kind, robots_seen, need_seen, free_seen
+    return dist, kind, robots_seen, need_seen, free_seen, contact_gap, front
 
 
 def _as(x: ArrayLike, dtype) -> np.ndarray:
@@ -282,8 +337,8 @@ def cone_query(robot_xy: ArrayLike, robot_angle: ArrayLike, robot_active: ArrayL
                block_state: ArrayLike, block_type: ArrayLike, block_need: ArrayLike,
                block_size: float, width: float, height: float,
                sensor_bearing: ArrayLike, sensor_range: ArrayLike, sensor_fov: ArrayLike,
-               sensor_mask: ArrayLike,
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+               sensor_mask: ArrayLike, contacts: tuple[float, float] | None = None,
+               ) -> tuple[np.ndarray, ...]:
     """Closest counted object per [B,R,S] cone: (dist, kind, robots_seen, need_seen, free_seen).
 
     dist: edge distance of the closest object the sensor's mask admits, inf if none. kind:
@@ -291,6 +346,10 @@ def cone_query(robot_xy: ArrayLike, robot_angle: ArrayLike, robot_active: ArrayL
     y=0, y=height; the first wins). robots_seen / free_seen / need_seen: other active robots /
     free blocks / summed block_need of free blocks in the cone within range, whatever the mask,
     without occlusion. Inactive robots are invisible and see nothing.
+
+    With ``contacts=(eps, max_gap)`` two more outputs follow, those of :func:`touching` for the
+    active robots, computed in the same pass over robot–block pairs; a negative ``max_gap``
+    skips the gaps (an empty array comes back in their place).
     """
     f64 = np.float64
     args = (_as(robot_xy, f64), _as(robot_angle, f64), _as(robot_active, np.bool_),
@@ -305,10 +364,14 @@ def cone_query(robot_xy: ArrayLike, robot_angle: ArrayLike, robot_active: ArrayL
     left = np.ascontiguousarray(np.stack([np.cos(sbear + half), np.sin(sbear + half)], axis=1))
     right = np.ascontiguousarray(np.stack([np.cos(sbear - half), np.sin(sbear - half)], axis=1))
     full = sfov >= 2.0 * np.pi - FULL_CIRCLE_EPS
-    return _cone_query_kernel(rxy, rang, ract, float(robot_radius), bxy, bang, bst, btyp, bneed,
-                              float(block_size), float(width), float(height),
-                              srng, smask, full, np.cos(np.minimum(half, np.pi)),
-                              axis, left, right)
+    want = contacts is not None
+    eps, max_gap = (float(contacts[0]), float(contacts[1])) if want else (0.0, 0.0)
+    out = _cone_query_kernel(rxy, rang, ract, float(robot_radius), bxy, bang, bst, btyp, bneed,
+                             float(block_size), float(width), float(height),
+                             srng, smask, full, np.cos(np.minimum(half, np.pi)),
+                             np.sin(np.minimum(half, np.pi)), axis, left, right,
+                             want, eps, max_gap)
+    return out if want else out[:5]
 
 
 # ---------------------------------------------------------------- slow reference (tests only)
@@ -443,54 +506,18 @@ def cone_query_reference(robot_xy: ArrayLike, robot_angle: ArrayLike, robot_acti
 
 # ---------------------------------------------------------------- contacts
 
-@numba.njit(parallel=True, cache=True, fastmath=False)
-def _touching_kernel(robot_xy, robot_angle, radius, block_xy, block_cos, block_sin, block_state,
-                     block_size, eps):
-    n_worlds, n_robots = robot_angle.shape
-    n_blocks = block_state.shape[1]
-    gap = np.full((n_worlds, n_robots, n_blocks), np.inf)
-    side = np.full((n_worlds, n_robots, n_blocks), SIDE_NONE, np.int8)
-    hs = 0.5 * block_size
-    for idx in prange(n_worlds * n_robots):
-        b = idx // n_robots
-        i = idx - b * n_robots
-        hx = math.cos(robot_angle[b, i])
-        hy = math.sin(robot_angle[b, i])
-        for k in range(n_blocks):
-            if block_state[b, k] == 0:
-                continue
-            cb = block_cos[b, k]
-            sb = block_sin[b, k]
-            ox = robot_xy[b, i, 0] - block_xy[b, k, 0]
-            oy = robot_xy[b, i, 1] - block_xy[b, k, 1]
-            lx = cb * ox + sb * oy
-            ly = -sb * ox + cb * oy
-            ex = lx - min(max(lx, -hs), hs)
-            ey = ly - min(max(ly, -hs), hs)
-            gap[b, i, k] = max(math.sqrt(ex * ex + ey * ey) - radius, 0.0)
-            fx = lx + radius * (cb * hx + sb * hy)
-            fy = ly + radius * (-sb * hx + cb * hy)
-            ex = fx - min(max(fx, -hs), hs)
-            ey = fy - min(max(fy, -hs), hs)
-            if ex * ex + ey * ey > eps * eps:
-                continue
-            # the square's half-sizes are equal, so the dominant local coordinate picks the side
-            if abs(fx) >= abs(fy):
-                side[b, i, k] = SIDE_LEFT if fx < 0.0 else SIDE_RIGHT
-            else:
-                side[b, i, k] = SIDE_UP if fy > 0.0 else SIDE_DOWN
-    return gap, side
-
-
 def touching(robot_xy: ArrayLike, robot_angle: ArrayLike, robot_radius: float,
              block_xy: ArrayLike, block_angle: ArrayLike, block_state: ArrayLike,
-             block_size: float, eps: float) -> tuple[np.ndarray, np.ndarray]:
+             block_size: float, eps: float,
+             max_gap: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
     """Robot–block contacts per [B,R,K]: (gap, front_side).
 
     gap: edge-to-edge distance robot circle to block square, 0 when overlapping, inf for absent
-    blocks. front_side: SIDE_* of the block (its local frame) that the robot's front point
-    (centre + radius·heading) touches, SIDE_NONE if that point is farther than eps from the
-    square; near a corner the larger |local coordinate| decides, ties going to left/right.
+    blocks; pairs farther apart than ``max_gap`` may read inf (callers that only look for
+    contacts pass a small ``max_gap`` and skip the far pairs). front_side: SIDE_* of the block
+    (its local frame) that the robot's front point (centre + radius·heading) touches,
+    SIDE_NONE if that point is farther than eps from the square; near a corner the larger
+    |local coordinate| decides, ties going to left/right. Same kernel as :func:`cone_query`.
     """
     robot_xy, robot_angle = _as(robot_xy, np.float64), _as(robot_angle, np.float64)
     block_xy, block_angle = _as(block_xy, np.float64), _as(block_angle, np.float64)
@@ -500,6 +527,13 @@ def touching(robot_xy: ArrayLike, robot_angle: ArrayLike, robot_radius: float,
     if (block_angle.ndim != 2 or block_angle.shape[0] != robot_angle.shape[0]
             or block_xy.shape != (*block_angle.shape, 2) or block_state.shape != block_angle.shape):
         raise ValueError("block_xy must be [B,K,2], block_angle and block_state [B,K]")
-    return _touching_kernel(robot_xy, robot_angle, float(robot_radius), block_xy,
-                            np.cos(block_angle), np.sin(block_angle), block_state,
-                            float(block_size), float(eps))
+    n_worlds, n_robots = robot_angle.shape
+    none = np.zeros(0)
+    out = _cone_query_kernel(robot_xy, robot_angle, np.ones((n_worlds, n_robots), np.bool_),
+                             float(robot_radius), block_xy, block_angle, block_state,
+                             np.zeros(block_state.shape, np.int8),
+                             np.zeros(block_state.shape, np.int32), float(block_size), 1.0, 1.0,
+                             none, np.zeros(0, np.int32), np.zeros(0, np.bool_), none, none,
+                             np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)),
+                             True, float(eps), float(max_gap))
+    return out[5], out[6]

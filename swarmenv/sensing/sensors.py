@@ -2,19 +2,15 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from swarmenv.morphologies import Morphology
 from swarmenv.sensing.geometry import cone_query
 
-__all__ = ["KIND_CODES", "VALUE_FUNCTIONS", "Scene", "SensorBank"]
-
-KIND_CODES = np.array([0.0, 0.2, 0.4, 0.6, 0.8, 1.0])
-"""Colour-ranged code per closest-object kind: none, A, B, C, robot, wall."""
-
+__all__ = ["VALUE_FUNCTIONS", "Scene", "SensorBank"]
 
 @dataclass
 class Scene:
@@ -46,88 +42,117 @@ class Scene:
     """Arena height."""
 
 
-# Each takes (dist, kind, robots_seen, need_seen, free_seen, range) over one type's sensors;
-# dist is inf where nothing is seen, which the clamps below turn into 0.
-def _linear(dist, kind, robots, need, free, rng):
-    return np.maximum(1.0 - dist / rng, 0.0)
+# One scalar function per sensor type, (dist, kind, robots_seen, need_seen, free_seen, range)
+# -> value; dist is inf where nothing is seen, which the clamps turn into 0. They are numba
+# functions so that one fused pass evaluates every sensor of every robot (see _values).
+@numba.njit(cache=True)
+def linear(d, kind, robots, need, free, rng):
+    """proximity and colour proximity: 1 − d / range."""
+    return max(1.0 - d / rng, 0.0)
 
 
-def _ultrasonic(dist, kind, robots, need, free, rng):
-    near = 0.2
-    return np.clip(1.0 - (dist - near) / (rng - near), 0.0, 1.0)
+@numba.njit(cache=True)
+def ultrasonic(d, kind, robots, need, free, rng):
+    """1 within 0.2 m, else 1 − (d − 0.2) / (range − 0.2)."""
+    return min(max(1.0 - (d - 0.2) / (rng - 0.2), 0.0), 1.0)
 
 
-def _colour_code(dist, kind, robots, need, free, rng):
-    return KIND_CODES[kind]
+@numba.njit(cache=True)
+def colour_code(d, kind, robots, need, free, rng):
+    """Code of the closest object: A 0.2, B 0.4, C 0.6, robot 0.8, wall 1.0, none 0."""
+    return 0.2 * kind
 
 
-def _camera(dist, kind, robots, need, free, rng):
-    return np.minimum(robots / np.maximum(need, 1), 1.0) * (free > 0)
+@numba.njit(cache=True)
+def camera(d, kind, robots, need, free, rng):
+    """Robots seen over the robots the seen free blocks need, capped at 1; 0 without a block."""
+    if free == 0:
+        return 0.0
+    return min(robots / max(need, 1), 1.0)
 
 
-def _construction(dist, kind, robots, need, free, rng):
-    return np.maximum(1.0 - np.square(dist / rng), 0.0)
+@numba.njit(cache=True)
+def construction(d, kind, robots, need, free, rng):
+    """1 − (d / range)² to the nearest zone block."""
+    q = d / rng
+    return max(1.0 - q * q, 0.0)
 
 
-def _detector(dist, kind, robots, need, free, rng):
-    return dist < np.inf
+@numba.njit(cache=True)
+def detector(d, kind, robots, need, free, rng):
+    """Sector block detector: 1 if a free block is in the sector."""
+    return 1.0 if d < np.inf else 0.0
 
 
-VALUE_FUNCTIONS: dict[str, Callable[..., np.ndarray]] = {
-    "proximity": _linear,
-    "ultrasonic": _ultrasonic,
-    "colour_proximity": _linear,
-    "colour_ranged": _colour_code,
-    "camera": _camera,
-    "construction": _construction,
-    "sector": _detector,
+VALUE_FUNCTIONS = {
+    "proximity": linear,
+    "ultrasonic": ultrasonic,
+    "colour_proximity": linear,
+    "colour_ranged": colour_code,
+    "camera": camera,
+    "construction": construction,
+    "sector": detector,
 }
+"""The value function of each sensor type (spec/construction.md, table of sensors)."""
+_CODE = {name: i for i, name in enumerate(VALUE_FUNCTIONS)}
+
+
+@numba.njit(parallel=True, cache=True)
+def _values(code, rng, enabled, active, dist, kind, robots, need, free):
+    n_worlds, n_robots, n_sensors = dist.shape
+    out = np.zeros((n_worlds, n_robots, n_sensors), np.float32)
+    for idx in numba.prange(n_worlds * n_robots):
+        b = idx // n_robots
+        i = idx - b * n_robots
+        if not active[b, i]:
+            continue
+        for s in range(n_sensors):
+            if not enabled[s]:
+                continue
+            args = (dist[b, i, s], kind[b, i, s], robots[b, i, s], need[b, i, s],
+                    free[b, i, s], rng[s])
+            c = code[s]
+            if c == 0 or c == 2:
+                v = linear(*args)
+            elif c == 1:
+                v = ultrasonic(*args)
+            elif c == 3:
+                v = colour_code(*args)
+            elif c == 4:
+                v = camera(*args)
+            elif c == 5:
+                v = construction(*args)
+            else:
+                v = detector(*args)
+            out[b, i, s] = v
+    return out
 
 
 class SensorBank:
-    """All sensors of a morphology, read for every robot of every world in one call.
-
-    Sensors are queried grouped by type, so that each type's value function works on a
-    contiguous slice (a view, not a copy); one gather restores the morphology's order.
-    """
+    """All sensors of a morphology, read for every robot of every world in one call."""
 
     def __init__(self, morphology: Morphology) -> None:
         self.morphology = morphology
         sensors = morphology.sensors
-        types = list(dict.fromkeys(s.type for s in sensors))
-        self._perm = np.array(sorted(range(len(sensors)), key=lambda i: types.index(sensors[i].type)))
-        self._inverse = np.argsort(self._perm)
-        self._identity = bool((self._perm == np.arange(len(sensors))).all())
-        ordered = [sensors[i] for i in self._perm]
-        self.bearing = np.radians([s.bearing for s in ordered])
-        self.range = np.array([s.range_m for s in ordered])
-        self.fov = np.array([s.fov_rad for s in ordered])
-        self.mask = np.array([s.spec.sees for s in ordered], dtype=np.int32)
+        self.bearing = np.radians([s.bearing for s in sensors])
+        self.range = np.array([s.range_m for s in sensors])
+        self.fov = np.array([s.fov_rad for s in sensors])
+        self.mask = np.array([s.spec.sees for s in sensors], dtype=np.int32)
+        self.code = np.array([_CODE[s.type] for s in sensors], dtype=np.int64)
         self.enabled = np.array(morphology.flags, dtype=bool)
-        self._groups = []
-        start = 0
-        for name in types:
-            n = sum(s.type == name for s in sensors)
-            self._groups.append((VALUE_FUNCTIONS[name], slice(start, start + n)))
-            start += n
 
-    def read(self, scene: Scene) -> np.ndarray:
-        """Observations ``[B, R, n_sensors]`` as float32 in [0, 1]; disabled sensors read 0."""
-        dist, kind, robots, need, free = cone_query(
+    def read(self, scene: Scene, contacts: tuple[float, float] | None = None):
+        """Observations ``[B, R, n_sensors]`` as float32 in [0, 1]; disabled sensors read 0.
+
+        With ``contacts=(eps, max_gap)`` returns ``(obs, gap, front_side)``, the robot–block
+        contacts of :func:`swarmenv.sensing.geometry.touching` found in the same pass.
+        """
+        out = cone_query(
             scene.robot_xy, scene.robot_angle, scene.robot_active, scene.robot_radius,
             scene.block_xy, scene.block_angle, scene.block_state, scene.block_type,
             scene.block_need, scene.block_size, scene.width, scene.height,
-            self.bearing, self.range, self.fov, self.mask,
+            self.bearing, self.range, self.fov, self.mask, contacts=contacts,
         )
-        out = np.empty(dist.shape, dtype=np.float32)
-        for fn, sl in self._groups:
-            out[..., sl] = fn(dist[..., sl], kind[..., sl], robots[..., sl], need[..., sl],
-                              free[..., sl], self.range[sl])
-        if not self._identity:
-            out = out[..., self._inverse]
-        if not self.enabled.all():
-            out[..., ~self.enabled] = 0.0
-        active = np.asarray(scene.robot_active, dtype=bool)
-        if not active.all():
-            out[~active] = 0.0
-        return out
+        obs = _values(self.code, self.range, self.enabled,
+                      np.ascontiguousarray(scene.robot_active, dtype=np.bool_), *out[:5])
+        return obs if contacts is None else (obs, out[5], out[6])

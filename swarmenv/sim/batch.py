@@ -5,15 +5,16 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+import pymunk
 import pymunk.batch as pb
+
+from swarmenv.sim.world import World
 
 try:  # pymunk's own cffi handles: lets a batch call skip per-call set-up (see _Caller)
     from pymunk._chipmunk_cffi import ffi as _ffi
     from pymunk._chipmunk_cffi import lib as _lib
 except ImportError:  # pragma: no cover - other pymunk builds fall back to the public API
     _ffi = _lib = None
-
-from swarmenv.sim.world import World
 
 __all__ = ["WorldBatch"]
 
@@ -29,21 +30,24 @@ def _cols(layout: pb.Layout, field: pb.BodyFields) -> slice:
     return slice(off, off + size)
 
 
-_POS, _ANG = _cols(_GET_LAYOUT, pb.BodyFields.POSITION), _GET_LAYOUT[pb.BodyFields.ANGLE][0]
-_VEL = _cols(_GET_LAYOUT, pb.BodyFields.VELOCITY)
-_AVEL = _GET_LAYOUT[pb.BodyFields.ANGULAR_VELOCITY][0]
-_SVEL = _cols(_SET_LAYOUT, pb.BodyFields.VELOCITY)
-_SAVEL = _SET_LAYOUT[pb.BodyFields.ANGULAR_VELOCITY][0]
+_SVEL, _SAVEL = _cols(_SET_LAYOUT, pb.BodyFields.VELOCITY), _SET_LAYOUT[pb.BodyFields.ANGULAR_VELOCITY][0]
+
+
+def _body_ids(space: pymunk.Space) -> np.ndarray:
+    buf = pb.Buffer()
+    pb.get_space_bodies(space, pb.BodyFields.BODY_ID, buf)
+    return np.frombuffer(buf.int_buf(), dtype=np.uintp).copy()
 
 
 class _Caller:
-    """One world's ``get_space_bodies`` / ``set_space_bodies`` with the call data made once.
+    """One ``get_space_bodies`` / ``set_space_bodies`` call with its call data made once.
 
     ``pymunk.batch`` builds a ``pmBatchedData`` struct and looks the iterator up on every
     call; at hundreds of worlds a step that set-up costs as much as the copying itself.
     """
 
-    def __init__(self, space, fields: pb.BodyFields, buf: pb.Buffer, setter: bool) -> None:
+    def __init__(self, space: pymunk.Space, fields: pb.BodyFields, buf: pb.Buffer,
+                 setter: bool) -> None:
         self.space, self.fields, self.buf, self.setter = space, fields, buf, setter
         if _lib is not None:
             name = "pmSpaceBodySetIteratorFuncBatched" if setter else \
@@ -59,11 +63,10 @@ class _Caller:
 
     def __call__(self) -> None:
         if _lib is None:
-            if self.setter:
-                pb.set_space_bodies(self.space, self.fields, self.buf)
-            else:
+            if not self.setter:
                 self.buf.clear()
-                pb.get_space_bodies(self.space, self.fields, self.buf)
+            (pb.set_space_bodies if self.setter else pb.get_space_bodies)(
+                self.space, self.fields, self.buf)
             return
         self._arr.num = 0
         _lib.cpSpaceEachBody(self._space, self._fn, self._data)
@@ -74,8 +77,9 @@ class _Caller:
 class WorldBatch:
     """``B`` worlds of identical shape (same robots and blocks) read and driven as arrays.
 
-    Each world gets one ``pymunk.batch.Buffer`` bound to a row of a preallocated numpy array,
-    so ``get_space_bodies`` writes straight into numpy (one C call a world, no copies).
+    Each world's bodies are read with one C call into a row of a preallocated numpy array
+    (a ``pymunk.batch.Buffer`` bound to it, no copies). All robots' control bodies sit in
+    one shared, never-stepped space, so one C call sets every drive of every world.
     Bodies are iterated in pymunk's native order, which changes when a body changes type;
     :meth:`reindex` re-reads it for the worlds where that happened.
     """
@@ -85,47 +89,57 @@ class WorldBatch:
         first = self.worlds[0]
         self.n_robots = len(first.robots)
         self.n_blocks = len(first.blocks)
+        self.control_space = first.control_space
         for w in self.worlds:
             if len(w.robots) != self.n_robots or len(w.blocks) != self.n_blocks:
                 raise ValueError("all worlds of a batch need the same robots and blocks")
+            if w.control_space is not self.control_space:
+                raise ValueError("all worlds of a batch must share one control space")
+        b = len(self.worlds)
         self.n_bodies = len(first.space.bodies) + 1  # the space's own static body is iterated
-        b, n = len(self.worlds), self.n_bodies
-        # One spare element: pymunk reallocates a bound buffer that is exactly full.
-        self._get_mem = np.zeros((b, n * _GET_LAYOUT.float_stride + 1))
-        self._set_mem = np.zeros((b, n * _SET_LAYOUT.float_stride + 1))
-        self.raw = self._get_mem[:, :-1].reshape(b, n, _GET_LAYOUT.float_stride)
-        self._set = self._set_mem[:, :-1].reshape(b, n, _SET_LAYOUT.float_stride)
-        self._get_bufs, self._set_bufs = [], []
-        for i in range(b):
-            gb, sb = pb.Buffer(), pb.Buffer()
-            gb.set_float_buf(self._get_mem[i])
-            sb.set_float_buf(self._set_mem[i])
-            self._get_bufs.append(gb)
-            self._set_bufs.append(sb)
-        space = [w.space for w in self.worlds]
-        self._getters = [_Caller(sp, _GET, gb, False) for sp, gb in zip(space, self._get_bufs, strict=True)]
-        self._setters = [_Caller(sp, _SET, sb, True) for sp, sb in zip(space, self._set_bufs, strict=True)]
-        # rows[b, j]: native row of canonical body j (robots, then controls, then blocks).
-        self.rows = np.zeros((b, 2 * self.n_robots + self.n_blocks), dtype=np.intp)
+        stride = _GET_LAYOUT.float_stride
+        # One spare element a row: pymunk reallocates a bound buffer that is exactly full.
+        self._get_mem = np.zeros((b, self.n_bodies * stride + 1))
+        self.raw = self._get_mem[:, :-1].reshape(b, self.n_bodies, stride)
+        """Last read state of every body ``[B, n_bodies, 6]``, in native order."""
+        self._getters = []
+        for w, mem in zip(self.worlds, self._get_mem, strict=True):
+            buf = pb.Buffer()
+            buf.set_float_buf(mem)
+            self._getters.append(_Caller(w.space, _GET, buf, False))
+        if _lib is not None:
+            self._get_args = [(g._space, g._fn, g._data, g._arr) for g in self._getters]
+        n_ctrl = len(self.control_space.bodies)
+        self._ctrl_mem = np.zeros(n_ctrl * _SET_LAYOUT.float_stride + 1)
+        self._ctrl = self._ctrl_mem[:-1].reshape(n_ctrl, _SET_LAYOUT.float_stride)
+        ctrl_buf = pb.Buffer()
+        ctrl_buf.set_float_buf(self._ctrl_mem)
+        self._setter = _Caller(self.control_space, _SET, ctrl_buf, True)
+        where = {int(v): k for k, v in enumerate(_body_ids(self.control_space))}
+        self.ctrl_rows = np.array([[where[c.id] for c in w.controls] for w in self.worlds],
+                                  dtype=np.intp).reshape(b, self.n_robots)
+        # rows[b, j]: native row of canonical body j (robots, then blocks) in world b.
+        self.rows = np.zeros((b, self.n_robots + self.n_blocks), dtype=np.intp)
         self.reindex(range(b))
         self._bi = np.arange(b)[:, None]
 
     def reindex(self, which: Sequence[int] | range) -> None:
         """Re-read the native body order of the given worlds."""
-        buf = pb.Buffer()
         for i in which:
             w = self.worlds[i]
-            buf.clear()
-            pb.get_space_bodies(w.space, pb.BodyFields.BODY_ID, buf)
-            ids = np.frombuffer(buf.int_buf(), dtype=np.uintp)
-            where = {int(v): k for k, v in enumerate(ids)}
-            canon = w.robots + w.controls + w.blocks
-            self.rows[i] = [where[body.id] for body in canon]
+            where = {int(v): k for k, v in enumerate(_body_ids(w.space))}
+            self.rows[i] = [where[body.id] for body in w.robots + w.blocks]
 
     def read(self) -> None:
         """Pull every world's bodies into :attr:`raw` (one C call a world)."""
-        for get in self._getters:
-            get()
+        if _lib is None:  # pragma: no cover
+            for get in self._getters:
+                get()
+            return
+        each = _lib.cpSpaceEachBody  # the per-world call, inlined: this loop is hot
+        for space, fn, data, arr in self._get_args:
+            arr.num = 0
+            each(space, fn, data)
 
     def read_world(self, i: int) -> None:
         """Pull one world's bodies into its row of :attr:`raw`."""
@@ -140,28 +154,19 @@ class WorldBatch:
 
     def blocks(self) -> np.ndarray:
         """Block records ``[B, K, 6]``."""
-        r = self.n_robots
-        return self._gather(2 * r, 2 * r + self.n_blocks)
+        return self._gather(self.n_robots, self.n_robots + self.n_blocks)
 
-    fields = {"pos": _POS, "angle": _ANG, "vel": _VEL, "angvel": _AVEL}
+    fields = {"pos": _cols(_GET_LAYOUT, pb.BodyFields.POSITION),
+              "angle": _GET_LAYOUT[pb.BodyFields.ANGLE][0],
+              "vel": _cols(_GET_LAYOUT, pb.BodyFields.VELOCITY),
+              "angvel": _GET_LAYOUT[pb.BodyFields.ANGULAR_VELOCITY][0]}
     """Column of each quantity in a record returned by :meth:`robots` and :meth:`blocks`."""
 
     def drive(self, velocity: np.ndarray, angular_velocity: np.ndarray) -> None:
-        """Set every robot's control-body velocity ``[B, R, 2]`` and spin ``[B, R]``.
-
-        The other bodies get back the velocities read by the last :meth:`read`, so
-        call this right after ``read`` and before stepping.
-        """
-        if _SAVEL == 2 and _AVEL == _VEL.stop:  # velocities are adjacent in both layouts
-            self._set[:] = self.raw[:, :, _VEL.start:_AVEL + 1]
-        else:  # pragma: no cover - another pymunk's packing order
-            self._set[:, :, _SVEL] = self.raw[:, :, _VEL]
-            self._set[:, :, _SAVEL] = self.raw[:, :, _AVEL]
-        rows = self.rows[:, self.n_robots:2 * self.n_robots]
-        self._set[self._bi, rows, _SVEL] = velocity
-        self._set[self._bi, rows, _SAVEL] = angular_velocity
-        for put in self._setters:
-            put()
+        """Set every robot's control-body velocity ``[B, R, 2]`` and spin ``[B, R]`` (one C call)."""
+        self._ctrl[self.ctrl_rows, _SVEL] = velocity
+        self._ctrl[self.ctrl_rows, _SAVEL] = angular_velocity
+        self._setter()
 
     def step(self, dt: float, substeps: int = 1) -> None:
         """Step every world."""

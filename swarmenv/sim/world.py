@@ -42,9 +42,13 @@ class World:
     """
 
     def __init__(self, width: float, height: float, *, iterations: int = 10,
-                 wall_thickness: float = 0.05) -> None:
+                 wall_thickness: float = 0.05, control_space: pymunk.Space | None = None) -> None:
         self.width = float(width)
         self.height = float(height)
+        # Control bodies live in a space that is never stepped: their joints only read their
+        # velocity (anchors at the centre, max_bias 0), and many worlds can share one such
+        # space so that all their drives are set in one bulk call.
+        self.control_space = pymunk.Space() if control_space is None else control_space
         self.space = pymunk.Space()
         self.space.iterations = iterations
         self.space.gravity = (0.0, 0.0)
@@ -79,7 +83,8 @@ class World:
         gear.max_bias = 0.0
         # A wheel pushing with max_force at half the wheel base bounds the turning torque.
         gear.max_force = spec.max_force * spec.wheel_base / 2
-        self.space.add(body, shape, control, pivot, gear)
+        self.control_space.add(control)
+        self.space.add(body, shape, pivot, gear)
         self.robots.append(body)
         self.controls.append(control)
         return len(self.robots) - 1

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+import pymunk
 import pymunk.batch as pb
 
 from swarmenv.envs.construction.blocks import LOCAL_NORMALS, shares_side, square_gap
@@ -12,7 +13,6 @@ from swarmenv.envs.construction.config import ConstructionConfig
 from swarmenv.envs.construction.layout import Layout, sample_layout
 from swarmenv.envs.construction.schema import side_of, side_table
 from swarmenv.morphologies import Morphology, get
-from swarmenv.sensing.geometry import touching
 from swarmenv.sensing.sensors import Scene, SensorBank
 from swarmenv.sim.batch import WorldBatch
 from swarmenv.sim.drive import wheel_velocities
@@ -85,11 +85,14 @@ class ConstructionCore:
                 self._rng = np.random.default_rng(int(seed))
             self.seeds = world_seeds(seed, self.n_worlds, self._rng)
             layouts = [sample_layout(cfg, np.random.default_rng(s)) for s in self.seeds]
-        self.io = WorldBatch([self._build(lay) for lay in layouts])
+        controls = pymunk.Space()  # shared by the worlds: one bulk call drives every robot
+        self.io = WorldBatch([self._build(lay, controls) for lay in layouts])
         b, r, k = self.n_worlds, self.n_robots, self.n_blocks
         self.block_type = np.stack([lay.block_type for lay in layouts]).astype(np.int8)
         self.block_need = np.asarray(cfg.needs, dtype=np.int32)[self.block_type]
         self._totals = np.stack([(self.block_type == t).sum(axis=1) for t in range(3)], axis=1)
+        self._in_zone = np.zeros((b, 3), dtype=np.int64)  # kept up to date by _join
+        self._zone_count = np.zeros(b, dtype=np.int64)
         self.block_state = np.full((b, k), FREE, dtype=np.int8)
         self.block_zone = np.full((b, k), -1, dtype=np.int64)
         self.block_attached = np.zeros((b, k), dtype=np.int32)
@@ -107,9 +110,8 @@ class ConstructionCore:
         self.t = 0
         self.io.read()
         self._pull()
-        self._touch()
         self._fitness = self.fitness()
-        return self.observe()
+        return self._observe_and_attach()
 
     def _check_layout(self, layout: Layout) -> Layout:
         cfg = self.config
@@ -122,9 +124,10 @@ class ConstructionCore:
                 raise ValueError(f"layout.{name} has shape {got}; this config needs {shape}")
         return layout
 
-    def _build(self, layout: Layout) -> World:
+    def _build(self, layout: Layout, controls: pymunk.Space) -> World:
         cfg = self.config
-        world = World(cfg.width, cfg.height, iterations=cfg.solver_iterations)
+        world = World(cfg.width, cfg.height, iterations=cfg.solver_iterations,
+                      control_space=controls)
         for xy, angle, t in zip(layout.block_xy, layout.block_angle, layout.block_type,
                                 strict=True):
             force = (cfg.needs[t] - cfg.friction_margin) * cfg.robot_force
@@ -169,15 +172,12 @@ class ConstructionCore:
         self.io.read()
         self._pull()
         self.t += 1
-        front = self._touch()
-        if self.config.attach:
-            self._attach(front)
-            self.pushers = self.block_attached
-        else:
+        if not self.config.attach:
             self.pushers = self._pushing(vel)
         self.ever_full |= (self.block_state == FREE) & (self.pushers >= self.block_need)
         self._connect()
-        obs = self.observe()
+        # robots attach after the connections, from contacts found by the sensing pass
+        obs = self._observe_and_attach()
         fit = self.fitness()
         reward = np.repeat((fit - self._fitness)[:, None], self.n_robots, axis=1)
         self._fitness = fit
@@ -201,14 +201,17 @@ class ConstructionCore:
             )
         return np.clip(act, 0.0, 1.0)
 
-    def _touch(self) -> np.ndarray:
+    def _observe_and_attach(self) -> np.ndarray:
         cfg = self.config
-        gap, front = touching(self.robot_xy, self.robot_angle, cfg.robot_radius, self.block_xy,
-                              self.block_angle, self.block_state, cfg.block_size,
-                              cfg.touch_distance)
-        if cfg.fitness == "watson":  # only the minimal-sensor fitness counts block finds
+        watson = cfg.fitness == "watson"  # only the minimal-sensor fitness counts block finds
+        obs, gap, front = self.sensors.read(
+            self.scene(), contacts=(cfg.touch_distance, cfg.touch_distance if watson else -1.0))
+        if watson:
             self.touched |= (gap <= cfg.touch_distance) & (self.block_state[:, None, :] == FREE)
-        return front
+        if cfg.attach:
+            self._attach(front)
+            self.pushers = self.block_attached
+        return obs
 
     # --------------------------------------------------------------- attaching
     def _attach(self, front: np.ndarray) -> None:
@@ -334,10 +337,12 @@ class ConstructionCore:
             zone = zones[0]
             for other in zones[1:]:
                 self.block_zone[b][self.block_zone[b] == other] = zone
+            self._zone_count[b] -= len(zones) - 1
         else:
             if len(live) >= cfg.max_zones:
                 return False
             zone = min(set(range(cfg.max_zones)) - live)
+            self._zone_count[b] += 1
         world = self.io.worlds[b]
         for k, xy, angle in ((j, new_xy, new_angle), (t, xt, at)):
             if self.block_state[b, k] != FREE:
@@ -346,6 +351,7 @@ class ConstructionCore:
                 self._detach(b, r)
             world.freeze_block(k, (float(xy[0]), float(xy[1])), float(angle))
             self.block_state[b, k] = ZONE
+            self._in_zone[b, self.block_type[b, k]] += 1
             self.block_zone[b, k] = zone
         self.io.reindex([b])
         self.io.read_world(b)
@@ -366,9 +372,7 @@ class ConstructionCore:
 
     def counts(self) -> np.ndarray:
         """Blocks of each type in construction zones ``[B, 3]`` (n_A, n_B, n_C)."""
-        in_zone = self.block_state == ZONE
-        return np.stack([(in_zone & (self.block_type == t)).sum(axis=1) for t in range(3)],
-                        axis=1)
+        return self._in_zone.copy()
 
     def fitness(self) -> np.ndarray:
         """Team fitness of each world ``[B]`` (the spec's construction or Watson formula)."""
@@ -380,8 +384,7 @@ class ConstructionCore:
 
     def n_zones(self) -> np.ndarray:
         """Live construction zones of each world ``[B]``."""
-        ids = np.arange(self.config.max_zones)
-        return (self.block_zone[:, :, None] == ids).any(axis=1).sum(axis=1)
+        return self._zone_count.copy()
 
     def infos(self) -> dict[str, np.ndarray]:
         """Per-world read-outs: fitness, n_A, n_B, n_C, zones and the step count."""
