@@ -10,6 +10,11 @@ block while pushed by the robots it needs *connects*: it snaps flush to that blo
 and becomes static, and both join a zone. At level 3 a schema decides which block types
 may join which sides.
 
+Each step: the robots drive (force-limited, through control bodies), physics advances,
+pushed blocks connect, then the sensors read and robots whose front touches a free block
+attach to it. A robot arriving at speed carries momentum, so its impact can shove a heavy
+block by a few centimetres; steady pushing by fewer robots than a block needs never moves it.
+
 ## Action space
 Per agent ``Box(0, 1, (2,), float32)``: left and right wheel outputs. Wheel drive is
 ``2·o − 1``; both wheels at 1 drive forward at the top speed (0.5 m/s), both at 0.5 stand
