@@ -1,1 +1,8 @@
-"""Evolution CLI and API."""
+"""HyperNEAT evolution of construction controllers: ``python -m evolve`` and its Python API."""
+
+from evolve.config import TASKS, ConfigError, EvolveConfig
+from evolve.loop import Run, RunDirError, load_run, run
+from evolve.reevaluate import reevaluate
+
+__all__ = ["TASKS", "ConfigError", "EvolveConfig", "Run", "RunDirError", "load_run", "reevaluate",
+           "run"]

@@ -1,0 +1,82 @@
+"""``python -m evolve bench``: one generation's evaluation, fast path against the straightforward path."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import neat
+import numpy as np
+
+import swarmenv
+from evolve.evaluation import Evaluator, world_seeds
+from hyperneat.neat_config import load
+from hyperneat.reference import reference_network
+from swarmenv.morphologies import get
+
+__all__ = ["bench"]
+
+
+def _population(config: neat.Config, n: int, seed: int) -> list[neat.DefaultGenome]:
+    config.pop_size = n
+    pop = neat.Population(config, seed=seed)
+    genomes = list(pop.population.values())
+    for g in genomes:  # some structure, as after a few generations
+        for _ in range(10):
+            g.mutate(config.genome_config)
+    return genomes
+
+
+def _naive(task: str, morphology: str, robots: int, steps: int, genomes, config, evaluator,
+           seed: int) -> tuple[float, int]:
+    """The PettingZoo face one world at a time, a per-link-queried network per robot."""
+    n_steps = 0
+    t0 = time.perf_counter()
+    for i, genome in enumerate(genomes):
+        flags = evaluator.flags([genome])
+        net = reference_network(genome, config, evaluator.substrate,
+                                None if flags is None else flags[0])
+        env = swarmenv.parallel_env(f"construction-{task}", morphology=evaluator.morphology,
+                                    n_robots=robots, lifetime=steps)
+        obs, _ = env.reset(seed=seed + i)
+        while env.agents:
+            actions = {a: np.array(net.activate(obs[a].tolist())) for a in env.agents}
+            obs, *_ = env.step(actions)
+            n_steps += 1
+    return time.perf_counter() - t0, n_steps * robots
+
+
+def bench(task: str = "level3", morphology: str = "1", population: int = 150, lifetimes: int = 5,
+          steps: int = 100, robots: int = 15, workers: int = 1, naive_genomes: int = 3,
+          seed: int = 0) -> dict:
+    """Time both paths and return the figures (also printed as a table and a JSON line)."""
+    coadaptive = get(morphology).enabled is not None
+    config = load(coadaptive=coadaptive)
+    genomes = _population(config, population, seed)
+    with Evaluator(task, morphology, robots, steps, workers) as ev:
+        ev.evaluate(genomes[:2], config, world_seeds(seed, 0, 1))  # warm-up: JIT, worker start
+        t0 = time.perf_counter()
+        ev.evaluate(genomes, config, world_seeds(seed, 1, lifetimes))
+        fast_s = time.perf_counter() - t0
+        naive_s, naive_robot_steps = _naive(task, morphology, robots, steps,
+                                            genomes[:naive_genomes], config, ev, seed)
+    fast_robot_steps = population * lifetimes * steps * robots
+    result = {
+        "task": task, "morphology": morphology, "population": population, "lifetimes": lifetimes,
+        "steps": steps, "robots": robots, "workers": workers,
+        "fast_seconds": fast_s,
+        "fast_robot_steps_per_s": fast_robot_steps / fast_s,
+        "naive_lifetimes_timed": naive_genomes,
+        "naive_robot_steps_per_s": naive_robot_steps / naive_s,
+        "naive_generation_seconds_estimate": fast_robot_steps / (naive_robot_steps / naive_s),
+    }
+    result["speedup"] = result["fast_robot_steps_per_s"] / result["naive_robot_steps_per_s"]
+    print(f"one generation: {population} genomes × {lifetimes} lifetimes × {steps} steps, "
+          f"{robots} robots, {task}, morphology {morphology}")
+    print(f"{'path':<10} {'seconds':>10} {'robot-steps/s':>15}")
+    print(f"{'fast':<10} {fast_s:>10.2f} {result['fast_robot_steps_per_s']:>15.0f}")
+    print(f"{'naive':<10} {result['naive_generation_seconds_estimate']:>10.2f} "
+          f"{result['naive_robot_steps_per_s']:>15.0f}   (timed on {naive_genomes} lifetimes)")
+    print(f"speed-up: {result['speedup']:.1f}x")
+    print(json.dumps(result))
+    return result

@@ -1,0 +1,135 @@
+"""The command line: `python -m evolve` runs an experiment; reevaluate, replay, bench are sub-commands."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from evolve.config import TASKS, ConfigError, EvolveConfig
+
+__all__ = ["main"]
+
+_COMMANDS = ("run", "reevaluate", "replay", "bench")
+
+
+def _run_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m evolve",
+                                description="Evolve a HyperNEAT construction controller. "
+                                            "Other commands: " + ", ".join(_COMMANDS[1:]))
+    p.add_argument("--task", default="level3", help=f"one of {', '.join(TASKS)}")
+    p.add_argument("--morphology", default="3", help="1-5 or a name such as sectors-3-r20")
+    p.add_argument("--generations", type=int, default=100)
+    p.add_argument("--population", type=int, default=150)
+    p.add_argument("--lifetimes", type=int, default=5, help="lifetimes per genome a generation")
+    p.add_argument("--steps", type=int, default=1000, help="steps per lifetime")
+    p.add_argument("--robots", type=int, default=15)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=0, help="worker processes (0: all cores)")
+    p.add_argument("--backend", default="processes", choices=["processes", "ray"])
+    p.add_argument("--run-dir", default=None, help="default runs/<task>-m<M>-s<seed>-<time>")
+    p.add_argument("--resume", default=None, metavar="DIR", help="carry on a killed run")
+    p.add_argument("--neat-config", default=None, metavar="FILE")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def _cmd_run(argv: list[str]) -> int:
+    from evolve.loop import run
+
+    args = _run_parser().parse_args(argv)
+    if args.resume:
+        result = run(EvolveConfig(), args.resume, resume=True, progress=not args.quiet)
+    else:
+        config = EvolveConfig(task=args.task, morphology=args.morphology,
+                              generations=args.generations, population=args.population,
+                              lifetimes=args.lifetimes, steps=args.steps, robots=args.robots,
+                              seed=args.seed, workers=args.workers, backend=args.backend,
+                              neat_config=args.neat_config)
+        result = run(config, args.run_dir, progress=not args.quiet)
+    stats = result.stats
+    print(f"{result.path}: {len(stats)} generations, best fitness "
+          f"{stats.best_fitness.max():.4f}, champion {result.path / 'champion.json'}")
+    return 0
+
+
+def _cmd_reevaluate(argv: list[str]) -> int:
+    from evolve.reevaluate import reevaluate, summary
+
+    p = argparse.ArgumentParser(prog="python -m evolve reevaluate",
+                                description="Run a champion on other morphologies.")
+    p.add_argument("run_dir")
+    p.add_argument("--morphologies", default="1,2,3,4,5")
+    p.add_argument("--lifetimes", type=int, default=20)
+    p.add_argument("--steps", type=int, default=None, help="default: the run's steps")
+    p.add_argument("--workers", type=int, default=None)
+    args = p.parse_args(argv)
+    table = reevaluate(args.run_dir, [m.strip() for m in args.morphologies.split(",") if m.strip()],
+                       args.lifetimes, args.steps, args.workers)
+    from evolve.loop import load_run
+
+    own = load_run(args.run_dir).config.morphology
+    info = summary(table, own)
+    print(f"{'morphology':<16} {'mean':>8} {'std':>8}")
+    for m, mean in info["mean"].items():
+        mark = "  (evolved on)" if m == own else ""
+        print(f"{m:<16} {mean:>8.4f} {info['std'][m]:>8.4f}{mark}")
+    if "welch_own_vs_others" in info:
+        w = info["welch_own_vs_others"]
+        print(f"Welch t-test, own vs others: t = {w['t']:.3f}, p = {w['p']:.4g}; "
+              f"morphologically robust: {info['morphologically_robust']}")
+    print(f"wrote {Path(args.run_dir) / 'reevaluation.csv'}, reevaluation.png, reevaluation.json")
+    return 0
+
+
+def _cmd_replay(argv: list[str]) -> int:
+    from evolve.replay import replay
+
+    p = argparse.ArgumentParser(prog="python -m evolve replay",
+                                description="Render one lifetime of a champion.")
+    p.add_argument("run_dir")
+    p.add_argument("--morphology", default=None)
+    p.add_argument("--out", default=None, help="a .gif or .mp4 file")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--steps", type=int, default=None)
+    args = p.parse_args(argv)
+    print(f"wrote {replay(args.run_dir, args.morphology, args.out, args.seed, args.steps)}")
+    return 0
+
+
+def _cmd_bench(argv: list[str]) -> int:
+    from evolve.bench import bench
+
+    p = argparse.ArgumentParser(prog="python -m evolve bench",
+                                description="Time one generation: fast path against naive path.")
+    p.add_argument("--task", default="level3")
+    p.add_argument("--morphology", default="1")
+    p.add_argument("--population", type=int, default=150)
+    p.add_argument("--lifetimes", type=int, default=5)
+    p.add_argument("--steps", type=int, default=100)
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--naive-genomes", type=int, default=3)
+    args = p.parse_args(argv)
+    EvolveConfig(task=args.task, morphology=args.morphology)  # validates both
+    bench(args.task, args.morphology, args.population, args.lifetimes, args.steps,
+          workers=args.workers, naive_genomes=args.naive_genomes)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the exit status (2 for bad input)."""
+    from evolve.loop import RunDirError
+    from hyperneat.neat_config import NeatConfigError
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    command = argv.pop(0) if argv and argv[0] in _COMMANDS else "run"
+    handler = {"run": _cmd_run, "reevaluate": _cmd_reevaluate, "replay": _cmd_replay,
+               "bench": _cmd_bench}[command]
+    try:
+        return handler(argv)
+    except (ConfigError, NeatConfigError, RunDirError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except ValueError as exc:  # e.g. a morphology name, a run without a champion
+        print(f"error: {exc}", file=sys.stderr)
+        return 2

@@ -1,0 +1,119 @@
+"""The evolution run's settings: one frozen dataclass that the CLI fills and notebooks pass in."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from swarmenv import morphologies
+
+__all__ = ["TASKS", "ConfigError", "EvolveConfig"]
+
+TASKS = ("level1", "level2", "level3", "watson")
+"""Construction presets a run can evolve on."""
+
+
+class ConfigError(ValueError):
+    """Bad run settings: the message names the field and what is valid."""
+
+
+@dataclass(frozen=True)
+class EvolveConfig:
+    """One HyperNEAT experiment (spec/hyperneat.md); the defaults are the paper's."""
+
+    task: str = "level3"
+    """Construction preset: level1, level2, level3 or watson."""
+    morphology: str = "3"
+    """Morphology evolved on: 1-5 or a catalogue name (5 co-evolves the sensors)."""
+    generations: int = 100
+    """Generations to evolve."""
+    population: int = 150
+    """Genomes per generation (overrides the neat config's pop_size)."""
+    lifetimes: int = 5
+    """Lifetimes (random layouts, shared by all genomes of a generation) per genome."""
+    steps: int = 1000
+    """Steps per lifetime."""
+    robots: int = 15
+    """Robots per team."""
+    seed: int = 0
+    """Seed of everything random in the run."""
+    workers: int = 0
+    """Evaluation worker processes; 0 uses every core, 1 evaluates in this process."""
+    backend: str = "processes"
+    """'processes' (local worker processes) or 'ray' (a Ray cluster, `pip install .[ray]`)."""
+    neat_config: str | None = None
+    """A neat-python config file; None takes the shipped one."""
+    threshold: float = 0.2
+    """CPPN expression threshold: links with |w| below it are absent."""
+    max_weight: float = 5.0
+    """Largest substrate weight."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "morphology", str(self.morphology))
+        if self.task not in TASKS:
+            raise ConfigError(f"unknown task {self.task!r}; valid: {', '.join(TASKS)}")
+        try:
+            morphologies.get(self.morphology)
+        except (ValueError, TypeError) as exc:
+            raise ConfigError(str(exc)) from exc
+        for name in ("generations", "population", "lifetimes", "steps", "robots"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                raise ConfigError(f"{name} must be a positive integer, got {value!r}")
+        if not isinstance(self.workers, int) or self.workers < 0:
+            raise ConfigError(f"workers must be an integer >= 0, got {self.workers!r}")
+        if self.population < 2:
+            raise ConfigError("population must hold at least 2 genomes")
+        if self.backend not in ("processes", "ray"):
+            raise ConfigError(f"unknown backend {self.backend!r}; valid: processes, ray")
+        if self.neat_config is not None and not Path(self.neat_config).is_file():
+            raise ConfigError(f"neat config {self.neat_config} does not exist")
+
+    @property
+    def coadaptive(self) -> bool:
+        """Whether the sensors co-evolve (morphology 5)."""
+        return self.morphology == "5"
+
+    @property
+    def n_workers(self) -> int:
+        """Worker processes actually used."""
+        return self.workers or os.cpu_count() or 1
+
+    @classmethod
+    def field_names(cls) -> list[str]:
+        """Every valid setting."""
+        return [f.name for f in dataclasses.fields(cls)]
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> EvolveConfig:
+        """Settings from a mapping; unknown keys are errors that list the valid ones."""
+        unknown = sorted(set(values) - set(cls.field_names()))
+        if unknown:
+            raise ConfigError(f"unknown setting(s) {', '.join(unknown)}; valid: "
+                              f"{', '.join(cls.field_names())}")
+        return cls(**values)
+
+    def to_toml(self) -> str:
+        """The settings as TOML (``config.toml`` of a run directory)."""
+        lines = ["# swarmenv HyperNEAT run settings (evolve.EvolveConfig)"]
+        for name, value in dataclasses.asdict(self).items():
+            if value is None:
+                continue
+            if isinstance(value, bool):
+                text = "true" if value else "false"
+            elif isinstance(value, (int, float)):
+                text = repr(value)
+            else:
+                text = '"' + str(value).replace("\\", "\\\\").replace('"', '\\"') + '"'
+            lines.append(f"{name} = {text}")
+        return "\n".join(lines) + "\n"
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> EvolveConfig:
+        """Settings read back from a ``config.toml``."""
+        with open(path, "rb") as f:
+            return cls.from_dict(tomllib.load(f))

@@ -1,0 +1,162 @@
+"""The evolution loop and the Python API: ``run(config) -> Run``, ``load_run(dir)``, resuming."""
+
+from __future__ import annotations
+
+import copy
+import pickle
+import time
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+
+import neat
+import numpy as np
+from tqdm.auto import tqdm
+
+from evolve import checkpoint
+from evolve.config import ConfigError, EvolveConfig
+from evolve.evaluation import Evaluator, world_seeds
+from evolve.results import atomic_write, plot_fitness, read_stats, write_champion, write_stats
+from hyperneat.neat_config import NeatConfigError, load
+
+__all__ = ["Run", "RunDirError", "default_run_dir", "load_run", "run"]
+
+
+class RunDirError(ValueError):
+    """A directory that is not a run directory (or cannot become one)."""
+
+
+@dataclass
+class Run:
+    """A run directory and what it holds."""
+
+    path: Path
+    """The run directory."""
+    config: EvolveConfig
+    """Its settings (``config.toml``)."""
+    neat_config: neat.Config = field(repr=False)
+    """The neat config it used (``neat.ini``)."""
+    champion: neat.DefaultGenome | None = field(default=None, repr=False)
+    """The fittest genome found (``champion.pkl``)."""
+
+    @property
+    def stats(self):
+        """``stats.csv`` as a pandas DataFrame, one row a generation."""
+        return read_stats(self.path / "stats.csv")
+
+
+def default_run_dir(config: EvolveConfig) -> Path:
+    """``runs/<task>-m<M>-s<seed>-<time>``."""
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    return Path("runs") / f"{config.task}-m{config.morphology}-s{config.seed}-{stamp}"
+
+
+def load_run(path: str | Path) -> Run:
+    """Open a run directory written by :func:`run`."""
+    path = Path(path)
+    if not (path / "config.toml").is_file() or not (path / "neat.ini").is_file():
+        raise RunDirError(f"{path} is not a run directory (it needs config.toml and neat.ini)")
+    config = EvolveConfig.from_toml(path / "config.toml")
+    neat_config = load(path / "neat.ini", coadaptive=config.coadaptive)
+    champion = None
+    if (path / "champion.pkl").is_file():
+        with open(path / "champion.pkl", "rb") as f:
+            champion = pickle.load(f)
+    return Run(path, config, neat_config, champion)
+
+
+def _neat_config(config: EvolveConfig, path: Path) -> neat.Config:
+    neat_config = load(path, coadaptive=config.coadaptive)
+    neat_config.pop_size = config.population
+    return neat_config
+
+
+def run(config: EvolveConfig, run_dir: str | Path | None = None, *, resume: bool = False,
+        progress: bool = True) -> Run:
+    """Evolve (or, with ``resume``, carry on evolving) and return the finished run.
+
+    The run directory gets ``config.toml``, ``neat.ini``, ``stats.csv``, ``champion.pkl``,
+    ``champion.json``, ``checkpoints/`` and ``fitness.png``; every file is written
+    atomically, and a checkpoint after each generation lets a killed run resume to the same
+    result as an uninterrupted one.
+    """
+    path = Path(run_dir) if run_dir is not None else default_run_dir(config)
+    if resume:
+        prior = load_run(path)
+        config, neat_path = prior.config, path / "neat.ini"
+    else:
+        if (path / "config.toml").exists():
+            raise RunDirError(f"{path} already holds a run; resume it with --resume {path}")
+        source = Path(config.neat_config) if config.neat_config else None
+        try:
+            neat_config = load(source, coadaptive=config.coadaptive)
+        except NeatConfigError as exc:
+            raise ConfigError(str(exc)) from exc
+        path.mkdir(parents=True, exist_ok=True)
+        neat_path = path / "neat.ini"
+        atomic_write(neat_path, Path(source or _shipped(config)).read_text())
+        atomic_write(path / "config.toml", config.to_toml())
+    neat_config = _neat_config(config, neat_path)
+    ckpt_dir = path / "checkpoints"
+    ckpt_dir.mkdir(exist_ok=True)
+    last = checkpoint.latest(ckpt_dir) if resume else None
+    if last is not None:
+        pop, extra = checkpoint.restore(last, neat_config)
+        rows, champion, champion_gen = extra["rows"], extra["champion"], extra["champion_generation"]
+    else:
+        pop = neat.Population(neat_config, seed=config.seed)
+        rows, champion, champion_gen = [], None, -1
+    with Evaluator(config.task, config.morphology, config.robots, config.steps, config.n_workers,
+                   config.backend, config.threshold, config.max_weight) as evaluator:
+        bar = tqdm(total=config.generations, initial=pop.generation, unit="gen",
+                   desc=f"{config.task} m{config.morphology}", disable=not progress)
+        while pop.generation < config.generations:
+            gen = pop.generation
+            t0 = time.perf_counter()
+            seeds = world_seeds(config.seed, gen, config.lifetimes)
+            evaluated: list[neat.DefaultGenome] = []
+
+            def fitness_function(genomes, neat_cfg, seeds=seeds, evaluated=evaluated):
+                fit, _ = evaluator.evaluate([g for _, g in genomes], neat_cfg, seeds)
+                for (_, g), f in zip(genomes, fit.mean(axis=1), strict=True):
+                    g.fitness = float(f)
+                evaluated.extend(g for _, g in genomes)
+
+            n_species = len(pop.species.species)
+            pop.run(fitness_function, 1)  # evaluate, then reproduce and speciate
+            values = np.array([g.fitness for g in evaluated])
+            best = max(evaluated, key=lambda g: g.fitness)
+            if champion is None or best.fitness > champion.fitness:
+                # a copy: an elite's fitness is overwritten when it is evaluated again
+                champion, champion_gen = copy.deepcopy(best), gen
+            rows.append({"generation": gen, "best_fitness": float(values.max()),
+                         "mean_fitness": float(values.mean()), "std_fitness": float(values.std()),
+                         "n_species": n_species, "seconds": round(time.perf_counter() - t0, 3)})
+            write_stats(path / "stats.csv", rows)
+            write_champion(path, champion, neat_config, generation=champion_gen,
+                           task=config.task, morphology=config.morphology)
+            checkpoint.save(ckpt_dir / f"generation-{pop.generation:05d}.pkl", pop,
+                            {"rows": rows, "champion": champion,
+                             "champion_generation": champion_gen})
+            _prune(ckpt_dir)
+            bar.set_postfix(best=f"{rows[-1]['best_fitness']:.3f}",
+                            mean=f"{rows[-1]['mean_fitness']:.3f}")
+            bar.update(1)
+        bar.close()
+    if rows:
+        plot_fitness(rows, path / "fitness.png",
+                     title=f"{config.task}, morphology {config.morphology}, seed {config.seed}")
+    return load_run(path)
+
+
+def _shipped(config: EvolveConfig) -> Path:
+    from hyperneat.neat_config import default_path
+
+    return default_path(config.coadaptive)
+
+
+def _prune(directory: Path, keep: int = 2) -> None:
+    """Keep the newest checkpoints only: each holds the whole state."""
+    for old in sorted(directory.glob("generation-*.pkl"))[:-keep]:
+        old.unlink(missing_ok=True)
+
