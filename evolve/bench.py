@@ -46,37 +46,60 @@ def _naive(task: str, morphology: str, robots: int, steps: int, genomes, config,
     return time.perf_counter() - t0, n_steps * robots
 
 
+def _fast(task, morphology, robots, steps, workers, genomes, config, lifetimes, seed) -> float:
+    with Evaluator(task, morphology, robots, steps, workers) as ev:
+        # warm-up: JIT caches and worker start-up are paid once a run, not a generation
+        ev.evaluate(genomes[:max(1, workers)], config, world_seeds(seed, 0, 1))
+        t0 = time.perf_counter()
+        ev.evaluate(genomes, config, world_seeds(seed, 1, lifetimes))
+        return time.perf_counter() - t0
+
+
 def bench(task: str = "level3", morphology: str = "1", population: int = 150, lifetimes: int = 5,
-          steps: int = 100, robots: int = 15, workers: int = 1, naive_genomes: int = 3,
+          steps: int = 100, robots: int = 15, workers: int = 0, naive_genomes: int = 3,
           seed: int = 0) -> dict:
-    """Time both paths and return the figures (also printed as a table and a JSON line)."""
+    """Time both paths and return the figures (also printed as a table and a JSON line).
+
+    The fast path runs as evolution runs it, on ``workers`` processes (0: every core, the
+    default of ``python -m evolve``), and also in one process; the straightforward path is
+    one process by nature and is timed on ``naive_genomes`` lifetimes.
+    """
+    import os
+
+    workers = workers or os.cpu_count() or 1
     coadaptive = get(morphology).enabled is not None
     config = load(coadaptive=coadaptive)
     genomes = _population(config, population, seed)
-    with Evaluator(task, morphology, robots, steps, workers) as ev:
-        ev.evaluate(genomes[:2], config, world_seeds(seed, 0, 1))  # warm-up: JIT, worker start
-        t0 = time.perf_counter()
-        ev.evaluate(genomes, config, world_seeds(seed, 1, lifetimes))
-        fast_s = time.perf_counter() - t0
+    fast_s = _fast(task, morphology, robots, steps, workers, genomes, config, lifetimes, seed)
+    one_s = fast_s if workers == 1 else _fast(task, morphology, robots, steps, 1, genomes, config,
+                                                lifetimes, seed)
+    with Evaluator(task, morphology, robots, steps, 1) as ev:
         naive_s, naive_robot_steps = _naive(task, morphology, robots, steps,
                                             genomes[:naive_genomes], config, ev, seed)
     fast_robot_steps = population * lifetimes * steps * robots
+    naive_rate = naive_robot_steps / naive_s
     result = {
         "task": task, "morphology": morphology, "population": population, "lifetimes": lifetimes,
         "steps": steps, "robots": robots, "workers": workers,
         "fast_seconds": fast_s,
         "fast_robot_steps_per_s": fast_robot_steps / fast_s,
+        "fast_one_process_seconds": one_s,
+        "fast_one_process_robot_steps_per_s": fast_robot_steps / one_s,
         "naive_lifetimes_timed": naive_genomes,
-        "naive_robot_steps_per_s": naive_robot_steps / naive_s,
-        "naive_generation_seconds_estimate": fast_robot_steps / (naive_robot_steps / naive_s),
+        "naive_robot_steps_per_s": naive_rate,
+        "naive_generation_seconds_estimate": fast_robot_steps / naive_rate,
     }
-    result["speedup"] = result["fast_robot_steps_per_s"] / result["naive_robot_steps_per_s"]
+    result["speedup"] = result["fast_robot_steps_per_s"] / naive_rate
+    result["speedup_one_process"] = result["fast_one_process_robot_steps_per_s"] / naive_rate
     print(f"one generation: {population} genomes × {lifetimes} lifetimes × {steps} steps, "
           f"{robots} robots, {task}, morphology {morphology}")
-    print(f"{'path':<10} {'seconds':>10} {'robot-steps/s':>15}")
-    print(f"{'fast':<10} {fast_s:>10.2f} {result['fast_robot_steps_per_s']:>15.0f}")
-    print(f"{'naive':<10} {result['naive_generation_seconds_estimate']:>10.2f} "
-          f"{result['naive_robot_steps_per_s']:>15.0f}   (timed on {naive_genomes} lifetimes)")
-    print(f"speed-up: {result['speedup']:.1f}x")
+    print(f"{'path':<24} {'seconds':>10} {'robot-steps/s':>15} {'speed-up':>9}")
+    print(f"{f'fast, {workers} processes':<24} {fast_s:>10.2f} "
+          f"{result['fast_robot_steps_per_s']:>15.0f} {result['speedup']:>8.1f}x")
+    print(f"{'fast, 1 process':<24} {one_s:>10.2f} "
+          f"{result['fast_one_process_robot_steps_per_s']:>15.0f} "
+          f"{result['speedup_one_process']:>8.1f}x")
+    print(f"{'naive (estimated)':<24} {result['naive_generation_seconds_estimate']:>10.2f} "
+          f"{naive_rate:>15.0f} {1.0:>8.1f}x   (timed on {naive_genomes} lifetimes)")
     print(json.dumps(result))
     return result

@@ -107,8 +107,8 @@ def _cmd_bench(argv: list[str]) -> int:
     p.add_argument("--population", type=int, default=150)
     p.add_argument("--lifetimes", type=int, default=5)
     p.add_argument("--steps", type=int, default=100)
-    p.add_argument("--workers", type=int, default=1)
-    p.add_argument("--naive-genomes", type=int, default=3)
+    p.add_argument("--workers", type=int, default=0, help="fast-path processes (0: all cores)")
+    p.add_argument("--naive-genomes", type=int, default=3, help="lifetimes to time the naive path on")
     args = p.parse_args(argv)
     EvolveConfig(task=args.task, morphology=args.morphology)  # validates both
     bench(args.task, args.morphology, args.population, args.lifetimes, args.steps,

@@ -30,6 +30,12 @@ def _cols(layout: pb.Layout, field: pb.BodyFields) -> slice:
     return slice(off, off + size)
 
 
+_POSE = pb.BodyFields.ANGLE | pb.BodyFields.POSITION
+_POSE_LAYOUT = pb.get_body_layout(_POSE)
+_ANGLE = _POSE_LAYOUT[pb.BodyFields.ANGLE][0]
+_XY = slice(_POSE_LAYOUT[pb.BodyFields.POSITION][0], _POSE_LAYOUT[pb.BodyFields.POSITION][0] + 2)
+assert (_ANGLE, _XY) == (_GET_LAYOUT[pb.BodyFields.ANGLE][0],
+                         slice(*(lambda o: (o, o + 2))(_GET_LAYOUT[pb.BodyFields.POSITION][0])))
 _SVEL, _SAVEL = _cols(_SET_LAYOUT, pb.BodyFields.VELOCITY), _SET_LAYOUT[pb.BodyFields.ANGULAR_VELOCITY][0]
 
 
@@ -129,6 +135,24 @@ class WorldBatch:
             w = self.worlds[i]
             where = {int(v): k for k, v in enumerate(_body_ids(w.space))}
             self.rows[i] = [where[body.id] for body in w.robots + w.blocks]
+
+    def place(self, robot_xy: np.ndarray, robot_angle: np.ndarray, block_xy: np.ndarray,
+              block_angle: np.ndarray) -> None:
+        """Set every robot's and block's pose (one C call a world), then re-read the state."""
+        self.read()
+        pose = self.raw[..., :3].copy()  # angle, x, y of every body, native order
+        r = self.n_robots
+        pose[self._bi, self.rows[:, :r], _ANGLE] = robot_angle
+        pose[self._bi, self.rows[:, :r], _XY] = robot_xy
+        pose[self._bi, self.rows[:, r:], _ANGLE] = block_angle
+        pose[self._bi, self.rows[:, r:], _XY] = block_xy
+        for w, rec in zip(self.worlds, pose, strict=True):
+            buf = pb.Buffer()
+            mem = np.concatenate([rec.ravel(), [0.0]])
+            buf.set_float_buf(mem)
+            pb.set_space_bodies(w.space, _POSE, buf)
+            w.space.reindex_static()
+        self.read()
 
     def read(self) -> None:
         """Pull every world's bodies into :attr:`raw` (one C call a world)."""

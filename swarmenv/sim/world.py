@@ -10,10 +10,6 @@ __all__ = ["Body", "RobotSpec", "World"]
 
 Body = pymunk.Body
 
-# Collision categories, used by rendering and by contact queries.
-ROBOT, BLOCK, WALL = 1, 2, 3
-
-
 @dataclass(frozen=True)
 class RobotSpec:
     """Physical parameters of a differential-drive robot."""
@@ -57,25 +53,27 @@ class World:
         for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
             seg = pymunk.Segment(static, a, b, wall_thickness)
             seg.friction = 0.0
-            seg.collision_type = WALL
             self.space.add(seg)
         self.robots: list[pymunk.Body] = []
         self.controls: list[pymunk.Body] = []
         self.blocks: list[pymunk.Body] = []
-        self._block_friction: list[tuple[pymunk.Constraint, pymunk.Constraint]] = []
 
-    def add_robot(self, spec: RobotSpec, position: tuple[float, float], angle: float) -> int:
-        """Add a robot and its control body; returns the robot's index."""
-        moment = pymunk.moment_for_circle(spec.mass, 0.0, spec.radius)
-        body = pymunk.Body(spec.mass, moment)
-        body.position = position
-        body.angle = angle
+    def add_robot(self, spec: RobotSpec, position: tuple[float, float] | None = None,
+                  angle: float | None = None) -> int:
+        """Add a robot and its control body; returns the robot's index.
+
+        Without a pose the robot starts at the origin; batches place many robots at once
+        with :meth:`swarmenv.sim.batch.WorldBatch.place`, which is much faster.
+        """
+        body = pymunk.Body(spec.mass, pymunk.moment_for_circle(spec.mass, 0.0, spec.radius))
+        if position is not None:
+            body.position = position
+        if angle is not None:
+            body.angle = angle
         shape = pymunk.Circle(body, spec.radius)
         shape.friction = spec.friction
-        shape.collision_type = ROBOT
+        # the control body's pose never matters: its joints act at the centres, bias-free
         control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-        control.position = position
-        control.angle = angle
         pivot = pymunk.PivotJoint(control, body, (0, 0), (0, 0))
         pivot.max_bias = 0.0
         pivot.max_force = spec.max_force
@@ -89,16 +87,17 @@ class World:
         self.controls.append(control)
         return len(self.robots) - 1
 
-    def add_block(self, size: float, mass: float, position: tuple[float, float], angle: float,
-                  friction_force: float, friction_torque: float,
+    def add_block(self, size: float, mass: float, position: tuple[float, float] | None,
+                  angle: float | None, friction_force: float, friction_torque: float,
                   surface_friction: float = 0.5) -> int:
         """Add a square block held by ground friction; returns the block's index."""
         body = pymunk.Body(mass, pymunk.moment_for_box(mass, (size, size)))
-        body.position = position
-        body.angle = angle
+        if position is not None:
+            body.position = position
+        if angle is not None:
+            body.angle = angle
         shape = pymunk.Poly.create_box(body, (size, size))
         shape.friction = surface_friction
-        shape.collision_type = BLOCK
         static = self.space.static_body
         pivot = pymunk.PivotJoint(static, body, (0, 0), (0, 0))
         pivot.max_bias = 0.0
@@ -108,7 +107,6 @@ class World:
         gear.max_force = friction_torque
         self.space.add(body, shape, pivot, gear)
         self.blocks.append(body)
-        self._block_friction.append((pivot, gear))
         return len(self.blocks) - 1
 
     def freeze_block(self, index: int, position: tuple[float, float], angle: float) -> None:

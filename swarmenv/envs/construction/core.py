@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 from collections.abc import Sequence
 
 import numpy as np
@@ -86,7 +87,22 @@ class ConstructionCore:
             self.seeds = world_seeds(seed, self.n_worlds, self._rng)
             layouts = [sample_layout(cfg, np.random.default_rng(s)) for s in self.seeds]
         controls = pymunk.Space()  # shared by the worlds: one bulk call drives every robot
-        self.io = WorldBatch([self._build(lay, controls) for lay in layouts])
+        # pymunk objects sit in reference cycles (their C handles), so old worlds are freed by
+        # the cyclic GC: collect them now, while little else is alive, then keep GC passes
+        # out of the building of ~100 objects a world, which they would slow down threefold.
+        gc_was_on = gc.isenabled()
+        if self.io is not None:
+            self.io = self.joints = None
+            gc.collect()
+        gc.disable()
+        try:
+            self.io = WorldBatch([self._build(lay, controls) for lay in layouts])
+        finally:
+            if gc_was_on:
+                gc.enable()
+        stack = lambda name: np.stack([getattr(lay, name) for lay in layouts])  # noqa: E731
+        self.io.place(stack("robot_xy"), stack("robot_angle"), stack("block_xy"),
+                      stack("block_angle"))
         b, r, k = self.n_worlds, self.n_robots, self.n_blocks
         self.block_type = np.stack([lay.block_type for lay in layouts]).astype(np.int8)
         self.block_need = np.asarray(cfg.needs, dtype=np.int32)[self.block_type]
@@ -128,13 +144,12 @@ class ConstructionCore:
         cfg = self.config
         world = World(cfg.width, cfg.height, iterations=cfg.solver_iterations,
                       control_space=controls)
-        for xy, angle, t in zip(layout.block_xy, layout.block_angle, layout.block_type,
-                                strict=True):
+        for t in layout.block_type:  # poses are set for all worlds at once afterwards
             force = (cfg.needs[t] - cfg.friction_margin) * cfg.robot_force
-            world.add_block(cfg.block_size, cfg.block_mass, tuple(xy), float(angle), force,
+            world.add_block(cfg.block_size, cfg.block_mass, None, None, force,
                             force * cfg.friction_torque_arm)
-        for xy, angle in zip(layout.robot_xy, layout.robot_angle, strict=True):
-            world.add_robot(self.robot_spec, tuple(xy), float(angle))
+        for _ in range(len(layout.robot_xy)):
+            world.add_robot(self.robot_spec)
         return world
 
     @staticmethod

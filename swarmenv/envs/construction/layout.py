@@ -4,13 +4,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from swarmenv.envs.construction.config import ConstructionConfig
 
 __all__ = ["Layout", "sample_layout"]
 
-_MAX_TRIES = 10_000
+_MAX_TRIES = 100_000
 
 
 @dataclass(frozen=True)
@@ -29,6 +30,30 @@ class Layout:
     """Block types ``[K]`` (0 A, 1 B, 2 C), in the order A…, B…, C…."""
 
 
+@numba.njit(cache=True)
+def _accept(cand: np.ndarray, placed: np.ndarray, gap: np.ndarray, radius: float,
+            clearance: float, n: int, out: np.ndarray, k: int) -> int:
+    """Greedily accept candidates that keep clear of everything placed; returns the count."""
+    p = placed.shape[0]
+    for c in range(cand.shape[0]):
+        if k == n:
+            break
+        x, y = cand[c, 0], cand[c, 1]
+        ok = True
+        for j in range(p + k):
+            if j < p:
+                dx, dy, need = x - placed[j, 0], y - placed[j, 1], gap[j] + radius + clearance
+            else:
+                dx, dy, need = x - out[j - p, 0], y - out[j - p, 1], 2 * radius + clearance
+            if dx * dx + dy * dy < need * need:
+                ok = False
+                break
+        if ok:
+            out[k, 0], out[k, 1] = x, y
+            k += 1
+    return k
+
+
 def _place(rng: np.random.Generator, n: int, radius: float, area: tuple[float, float, float, float],
            centres: list[np.ndarray], radii: list[float], clearance: float, what: str) -> np.ndarray:
     x0, y0, x1, y1 = area
@@ -36,18 +61,19 @@ def _place(rng: np.random.Generator, n: int, radius: float, area: tuple[float, f
     hi = np.array([x1 - radius - clearance, y1 - radius - clearance])
     if np.any(hi <= lo):
         raise ValueError(f"the area {area} is too small to hold a {what} of radius {radius}")
+    placed = np.array(centres, dtype=float).reshape(-1, 2)
+    gap = np.array(radii, dtype=float)
     out = np.empty((n, 2))
-    for i in range(n):
-        for _ in range(_MAX_TRIES):
-            p = rng.uniform(lo, hi)
-            if all(np.hypot(*(p - c)) >= r + radius + clearance
-                   for c, r in zip(centres, radii, strict=True)):
-                break
-        else:
+    k, tries = 0, 0
+    while k < n:
+        if tries >= _MAX_TRIES:
             raise ValueError(f"could not place {n} {what}s without overlap; use a bigger arena")
-        out[i] = p
-        centres.append(p)
-        radii.append(radius)
+        # candidates drawn in batches, accepted in order: uniform placement without overlap
+        cand = rng.uniform(lo, hi, (4 * (n - k) + 8, 2))
+        tries += len(cand)
+        k = _accept(cand, placed, gap, radius, clearance, n, out, k)
+    centres.extend(out)
+    radii.extend([radius] * n)
     return out
 
 
