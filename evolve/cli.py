@@ -19,7 +19,8 @@ def _run_parser() -> argparse.ArgumentParser:
                                             "Other commands: " + ", ".join(_COMMANDS[1:]))
     p.add_argument("--task", default="level3", help=f"one of {', '.join(TASKS)}")
     p.add_argument("--morphology", default="3", help="1-5 or a name such as sectors-3-r20")
-    p.add_argument("--generations", type=int, default=100)
+    p.add_argument("--generations", type=int, default=None, help="default 100; with --resume, "
+                   "extends the run")
     p.add_argument("--population", type=int, default=150)
     p.add_argument("--lifetimes", type=int, default=5, help="lifetimes per genome a generation")
     p.add_argument("--steps", type=int, default=1000, help="steps per lifetime")
@@ -39,10 +40,12 @@ def _cmd_run(argv: list[str]) -> int:
 
     args = _run_parser().parse_args(argv)
     if args.resume:
-        result = run(EvolveConfig(), args.resume, resume=True, progress=not args.quiet)
+        result = run(None, args.resume, resume=True, generations=args.generations,
+                     progress=not args.quiet)
     else:
         config = EvolveConfig(task=args.task, morphology=args.morphology,
-                              generations=args.generations, population=args.population,
+                              generations=100 if args.generations is None else args.generations,
+                              population=args.population,
                               lifetimes=args.lifetimes, steps=args.steps, robots=args.robots,
                               seed=args.seed, workers=args.workers, backend=args.backend,
                               neat_config=args.neat_config)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import pickle
 import time
 from dataclasses import dataclass, field
@@ -71,20 +72,29 @@ def _neat_config(config: EvolveConfig, path: Path) -> neat.Config:
     return neat_config
 
 
-def run(config: EvolveConfig, run_dir: str | Path | None = None, *, resume: bool = False,
-        progress: bool = True) -> Run:
+def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *,
+        resume: bool = False, generations: int | None = None, progress: bool = True) -> Run:
     """Evolve (or, with ``resume``, carry on evolving) and return the finished run.
+
+    Resuming takes the settings from the run directory; ``generations`` may extend them.
 
     The run directory gets ``config.toml``, ``neat.ini``, ``stats.csv``, ``champion.pkl``,
     ``champion.json``, ``checkpoints/`` and ``fitness.png``; every file is written
     atomically, and a checkpoint after each generation lets a killed run resume to the same
     result as an uninterrupted one.
     """
-    path = Path(run_dir) if run_dir is not None else default_run_dir(config)
     if resume:
-        prior = load_run(path)
-        config, neat_path = prior.config, path / "neat.ini"
+        if run_dir is None:
+            raise RunDirError("resuming needs the run directory")
+        path = Path(run_dir)
+        config, neat_path = load_run(path).config, path / "neat.ini"
+        if generations is not None and generations != config.generations:
+            config = dataclasses.replace(config, generations=generations)  # extend (or cap) it
+            atomic_write(path / "config.toml", config.to_toml())
     else:
+        if config is None:
+            raise ConfigError("a new run needs an EvolveConfig")
+        path = Path(run_dir) if run_dir is not None else default_run_dir(config)
         if (path / "config.toml").exists():
             raise RunDirError(f"{path} already holds a run; resume it with --resume {path}")
         source = Path(config.neat_config) if config.neat_config else None

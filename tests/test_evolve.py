@@ -96,6 +96,9 @@ def test_a_run_killed_in_generation_2_resumes_to_the_same_result(run_m3: Path, t
     pd.testing.assert_frame_equal(stats_without_seconds(run_m3), stats_without_seconds(d))
     assert (run_m3 / "champion.json").read_text() == (d / "champion.json").read_text()
     assert (run_m3 / "champion.pkl").read_bytes() == (d / "champion.pkl").read_bytes()
+    cli("--resume", str(d), "--generations", "4", "--quiet")  # a finished run can be extended
+    assert len(pd.read_csv(d / "stats.csv")) == 4
+    assert evolve.load_run(d).config.generations == 4
 
 
 def test_reevaluate_and_replay(run_m3: Path, tmp_path: Path):
