@@ -60,10 +60,12 @@ def batched_env(env_id: str, n_worlds: int = 1, **kwargs: Any):
 def _register_builtin() -> None:
     from swarmenv.envs.construction.config import PRESETS
     from swarmenv.envs.construction.env import BatchedConstructionEnv, ConstructionEnv
+    from swarmenv.envs.formation.env import BatchedFormationEnv, FormationEnv
 
     for name in PRESETS:
         register(EnvSpec(f"construction-{name}", ConstructionEnv, BatchedConstructionEnv,
                          {"preset": name}))
+    register(EnvSpec("formation", FormationEnv, BatchedFormationEnv))
 
 
 _register_builtin()

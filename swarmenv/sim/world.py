@@ -38,7 +38,8 @@ class World:
     """
 
     def __init__(self, width: float, height: float, *, iterations: int = 10,
-                 wall_thickness: float = 0.05, control_space: pymunk.Space | None = None) -> None:
+                 wall_thickness: float = 0.05, control_space: pymunk.Space | None = None,
+                 walls: bool = True) -> None:
         self.width = float(width)
         self.height = float(height)
         # Control bodies live in a space that is never stepped: their joints only read their
@@ -49,7 +50,7 @@ class World:
         self.space.iterations = iterations
         self.space.gravity = (0.0, 0.0)
         static = self.space.static_body
-        corners = [(0, 0), (width, 0), (width, height), (0, height)]
+        corners = [(0, 0), (width, 0), (width, height), (0, height)] if walls else []
         for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
             seg = pymunk.Segment(static, a, b, wall_thickness)
             seg.friction = 0.0
@@ -108,6 +109,20 @@ class World:
         self.space.add(body, shape, pivot, gear)
         self.blocks.append(body)
         return len(self.blocks) - 1
+
+    def add_obstacle(self, xy: tuple[float, float], radius: float) -> None:
+        """A static round obstacle."""
+        shape = pymunk.Circle(self.space.static_body, radius, offset=xy)
+        shape.friction = 0.0
+        self.space.add(shape)
+
+    def retire_robot(self, index: int, park: tuple[float, float]) -> None:
+        """Take a robot out of play: it stops colliding and waits at ``park``."""
+        body = self.robots[index]
+        for shape in body.shapes:
+            shape.sensor = True
+        body.position = park
+        body.velocity = (0.0, 0.0)
 
     def freeze_block(self, index: int, position: tuple[float, float], angle: float) -> None:
         """Make a block static at the given pose (it never moves again)."""

@@ -1,0 +1,166 @@
+"""The formation env: conformance, seeding, drop-outs, and the formation metrics on known shapes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pettingzoo.test import parallel_api_test, render_test
+from pettingzoo.utils.conversions import parallel_to_aec
+
+import swarmenv
+from swarmenv.envs.formation.shapes import (
+    angle_error,
+    chain_error,
+    chain_friends,
+    chain_layout,
+    chain_links,
+    nn_error,
+)
+
+
+@pytest.mark.parametrize("config", [
+    {"robots": 7},
+    {"robots": 12, "formation": "square", "range_noise": 0.05, "bearing_noise": 0.05},
+    {"robots": 6, "formation": "wedge", "dropouts": ((5, 2), (9, 4)), "goal": (3.0, 0.0)},
+    {"robots": 5, "formation": "line", "walls": True, "obstacles": ((1.0, 1.0, 0.3),)},
+])
+def test_parallel_api(config):
+    env = swarmenv.parallel_env("formation", lifetime=40, **config)
+    parallel_api_test(env, num_cycles=60)
+
+
+def test_render_through_aec():
+    render_test(lambda render_mode=None: parallel_to_aec(
+        swarmenv.parallel_env("formation", robots=5, lifetime=5, render_mode=render_mode)))
+
+
+def _rollout(seed: int, steps: int = 200):
+    env = swarmenv.parallel_env("formation", robots=8, range_noise=0.1, bearing_noise=0.1,
+                                dropouts=((50, 3),), lifetime=300)
+    rng = np.random.default_rng(1)
+    obs, _ = env.reset(seed=seed)
+    trace = [np.stack(list(obs.values()))]
+    for _ in range(steps):
+        obs, rew, _, _, info = env.step({a: rng.uniform(-1, 1, 2) for a in env.agents})
+        trace.append(np.concatenate([np.stack(list(obs.values())).ravel(),
+                                     list(rew.values()), [info["robot_0"]["error"]]]))
+    return trace
+
+
+def test_same_seed_same_200_steps_with_noise_and_a_dropout():
+    a, b, c = _rollout(3), _rollout(3), _rollout(4)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert any(not np.array_equal(x, y) for x, y in zip(a, c, strict=False))
+
+
+def test_a_dropout_terminates_the_agent_and_hides_it():
+    env = swarmenv.parallel_env("formation", robots=6, dropouts=((3, 2),), lifetime=20)
+    obs, _ = env.reset(seed=0)
+    for _ in range(3):
+        obs, _, term, _, info = env.step({a: np.zeros(2) for a in env.agents})
+    assert term["robot_2"] and not term["robot_1"]
+    assert "robot_2" not in env.agents and info["robot_0"]["active"] == 5
+    k = env.config.max_neighbours
+    ids = np.stack([o[1:1 + 4 * k].reshape(k, 4) for o in obs.values() if o[0] != 2])
+    assert not ((ids[..., 0] > 0) & (ids[..., 3] == 2)).any()  # nobody senses it any more
+
+
+def test_sensing_radius_limits_the_neighbours():
+    env = swarmenv.batched_env("formation", robots=10, sensing_radius=0.8)
+    obs = env.reset(seed=5)
+    k = env.config.max_neighbours
+    nb = obs[..., 1:1 + 4 * k].reshape(1, 10, k, 4)
+    present = nb[..., 0] > 0
+    assert (nb[..., 1][present] <= 0.8).all()
+    pos = env.core.pos[0]
+    d = np.linalg.norm(pos[:, None] - pos[None], axis=-1) + np.eye(10) * 9
+    np.testing.assert_array_equal(present.sum(-1)[0], np.minimum((d <= 0.8).sum(1), k))
+
+
+def _triangular(n_side: int, r: float) -> np.ndarray:
+    return np.array([[i * r + (j % 2) * r / 2, j * r * math.sqrt(3) / 2]
+                     for i in range(n_side) for j in range(n_side)])
+
+
+def test_metrics_of_perfect_and_distorted_lattices():
+    tri = _triangular(4, 1.0)[None]
+    sq = np.array([[i, j] for i in range(4) for j in range(4)], dtype=float)[None]
+    on = np.ones((1, 16), dtype=bool)
+    assert nn_error(tri, on, 1.0)[0] == pytest.approx(0.0, abs=1e-12)
+    assert angle_error(tri, on, 1.0, 60.0)[0] == pytest.approx(0.0, abs=1e-9)
+    assert angle_error(sq, on, 1.0, 90.0)[0] == pytest.approx(0.0, abs=1e-9)
+    assert angle_error(sq, on, 1.0, 60.0)[0] > 10  # a square lattice is no triangular one
+    assert nn_error(sq * 1.1, on, 1.0)[0] == pytest.approx(0.1)
+    off = on.copy()
+    off[0, 0] = False
+    moved = sq.copy()
+    moved[0, 0] = [-50, -50]  # an inactive robot does not count
+    assert nn_error(moved, off, 1.0)[0] == pytest.approx(0.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("formation", ["line", "column", "wedge", "diamond"])
+def test_chain_error_is_zero_on_the_shape_and_closes_up_after_a_dropout(formation: str):
+    arm, target = chain_layout(formation, 9, 1.0)
+    links = chain_links(arm, target)
+    pos = (target + np.array([5.0, 5.0]))[None]
+    on = np.ones((1, 9), dtype=bool)
+    assert chain_error(pos, chain_friends(arm, on), links, 1.0)[0] == pytest.approx(0.0, abs=1e-12)
+    assert len({tuple(np.round(t, 9)) for t in target}) == 9  # nobody shares a place
+    shifted = pos.copy()
+    shifted[0, 4] += [0.3, 0.4]  # one robot 0.5 R off its place, its follower too
+    assert chain_error(shifted, chain_friends(arm, on), links, 1.0)[0] > 0.05
+    on[0, 3] = False  # robot 3 drops out: its follower now keeps its link to robot 1 (or 0)
+    friends = chain_friends(arm, on)
+    assert friends[0, 3] == -1 and (friends[0][on[0]][1:] >= 0).all()
+    assert friends[0, 0] == -1
+
+
+def test_bad_config_and_actions():
+    with pytest.raises(ValueError, match="unknown formation 'circle'"):
+        swarmenv.parallel_env("formation", formation="circle")
+    with pytest.raises(TypeError, match=r"unknown formation config key\(s\) 'spacingg'"):
+        swarmenv.parallel_env("formation", spacingg=2)
+    env = swarmenv.batched_env("formation", robots=3)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="world 0 robot 1"):
+        env.step(np.array([[[0, 0], [np.nan, 0], [0, 0]]]))
+    other = swarmenv.batched_env("formation", robots=3)
+    other.reset(seed=0)
+    for _ in range(10):  # norms above 1 are scaled to 1
+        env.step(np.full((1, 3, 2), 5.0))
+        other.step(np.full((1, 3, 2), 1 / math.sqrt(2)))
+    np.testing.assert_allclose(env.core.pos, other.core.pos, atol=1e-12)
+    assert env.core.metrics()["distance"][0] == pytest.approx(10 * 0.1 * 0.3, rel=0.1)
+
+
+def test_physicomimetic_square_lattice_forms_for_7_robots():
+    from swarmenv.envs.formation.controllers import make_controller
+
+    env = swarmenv.batched_env("formation", robots=7, formation="square", lifetime=1500)
+    obs = env.reset(seed=0)  # worlds of one batch: seeds spread from 0
+    ctrl = make_controller("physicomimetics-square", env.config)
+    start = env.core.metrics()["nn_error"]
+    for _ in range(1500):
+        obs, *_, info = env.step(ctrl.act(obs))
+    assert info["nn_error"][0] < 0.1 < start[0]
+    assert info["angle_error"][0] < 10.0 and info["formed_at"][0] > 0
+
+
+def test_formation_command_json_and_exit_codes(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "swarmenv.formation", "run", "physicomimetics-square",
+                          "--robots", "7", "--steps", "600", "--json", "--render",
+                          str(tmp_path / "f.gif")], capture_output=True, text=True, timeout=300)
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    assert out.returncode == (0 if result["reached"] else 1)
+    assert {"nn_error", "angle_error", "distance", "reached", "in_formation"} <= set(result)
+    assert (tmp_path / "f.gif").read_bytes()[:3] == b"GIF"
+    bad = subprocess.run([sys.executable, "-m", "swarmenv.formation", "run", "chain-circle"],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "valid: physicomimetics-triangle" in bad.stderr
