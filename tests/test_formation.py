@@ -66,6 +66,9 @@ def test_a_dropout_terminates_the_agent_and_hides_it():
     k = env.config.max_neighbours
     ids = np.stack([o[1:1 + 4 * k].reshape(k, 4) for o in obs.values() if o[0] != 2])
     assert not ((ids[..., 0] > 0) & (ids[..., 3] == 2)).any()  # nobody senses it any more
+    env.remove("robot_4")  # by hand, mid-episode
+    _, _, term, _, info = env.step({a: np.zeros(2) for a in env.agents})
+    assert term["robot_4"] and "robot_4" not in env.agents and info["robot_0"]["active"] == 4
 
 
 def test_sensing_radius_limits_the_neighbours():

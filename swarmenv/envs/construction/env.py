@@ -56,18 +56,17 @@ returns ``obs[B, R, I]`` and ``step(actions[B, R, 2])`` returns arrays.
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from gymnasium import spaces
-from pettingzoo import ParallelEnv
 
 from swarmenv.envs.construction.blocks import corners
 from swarmenv.envs.construction.config import ConstructionConfig, make_config
 from swarmenv.envs.construction.core import ConstructionCore
 from swarmenv.envs.construction.layout import Layout
+from swarmenv.envs.parallel import OneWorldParallelEnv
 from swarmenv.morphologies import Morphology
 from swarmenv.sim.render import Circle, Frame, Polygon, Renderer
 
@@ -142,7 +141,7 @@ class BatchedConstructionEnv:
         self._renderer.close()
 
 
-class ConstructionEnv(ParallelEnv):
+class ConstructionEnv(OneWorldParallelEnv):
     """The PettingZoo face: one world, dicts keyed by ``robot_i`` (see the module card)."""
 
     metadata = {"render_modes": ["human", "rgb_array"], "name": "construction_v0",
@@ -151,74 +150,12 @@ class ConstructionEnv(ParallelEnv):
     def __init__(self, preset: str | ConstructionConfig = "level3",
                  morphology: int | str | Morphology = 3, render_mode: str | None = None,
                  **config: Any) -> None:
-        self._batch = BatchedConstructionEnv(preset, 1, morphology, render_mode, **config)
-        self.config = self._batch.config
-        self.morphology = self._batch.morphology
-        self.core = self._batch.core
+        batch = BatchedConstructionEnv(preset, 1, morphology, render_mode, **config)
+        self.morphology = batch.morphology
         self.render_mode = render_mode
-        self.possible_agents = [f"robot_{i}" for i in range(self.config.n_robots)]
-        self.agents: list[str] = []
-        self._index = {a: i for i, a in enumerate(self.possible_agents)}
-        self._obs_space = spaces.Box(0.0, 1.0, (self.morphology.n_sensors,), np.float32)
-        self._act_space = spaces.Box(0.0, 1.0, (2,), np.float32)
-        self._rng = np.random.default_rng()
+        self._setup(batch, spaces.Box(0.0, 1.0, (self.morphology.n_sensors,), np.float32),
+                    spaces.Box(0.0, 1.0, (2,), np.float32))
 
-    @functools.cache  # noqa: B019 - spaces must be the same object each call
-    def observation_space(self, agent: str) -> spaces.Box:
-        return self._obs_space
-
-    @functools.cache  # noqa: B019
-    def action_space(self, agent: str) -> spaces.Box:
-        return self._act_space
-
-    def _infos(self, infos: dict[str, np.ndarray]) -> dict[str, dict[str, Any]]:
-        one = {k: v[0].item() for k, v in infos.items()}
-        return {a: dict(one) for a in self.agents}
-
-    def reset(self, seed: int | None = None, options: dict | None = None):
-        if seed is not None:
-            self._rng = np.random.default_rng(seed)
-            world_seed = int(seed)
-        else:
-            world_seed = int(self._rng.integers(0, 2**63 - 1))
+    def _reset_core(self, world_seed: int, options: dict | None) -> np.ndarray:
         layout = (options or {}).get("layout")
-        obs = self.core.reset([world_seed], None if layout is None else [layout])
-        self.agents = list(self.possible_agents)
-        return ({a: obs[0, i] for i, a in enumerate(self.agents)},
-                self._infos(self.core.infos()))
-
-    def step(self, actions: dict[str, np.ndarray]):
-        if not self.agents:
-            raise RuntimeError("the episode is over; call reset() to start a new one")
-        unknown = sorted(set(actions) - set(self.agents))
-        missing = [a for a in self.agents if a not in actions]
-        if unknown or missing:
-            raise KeyError(f"actions must have one entry per live agent; unknown: {unknown}, "
-                           f"missing: {missing}; agents are {self.agents[0]}…{self.agents[-1]}")
-        arr = np.zeros((1, len(self.possible_agents), 2))
-        for a in self.agents:
-            value = np.asarray(actions[a], dtype=np.float64)
-            if value.shape != (2,):
-                raise ValueError(f"action of {a} must have shape (2,) (left, right wheel), "
-                                 f"got {value.shape}")
-            arr[0, self._index[a]] = value
-        obs, rew, term, trunc, infos = self.core.step(arr)
-        agents = self.agents
-        out = (
-            {a: obs[0, self._index[a]] for a in agents},
-            {a: float(rew[0, self._index[a]]) for a in agents},
-            {a: bool(term[0, self._index[a]]) for a in agents},
-            {a: bool(trunc[0, self._index[a]]) for a in agents},
-            self._infos(infos),
-        )
-        if trunc[0].all() or term[0].all():
-            self.agents = []
-        return out
-
-    def render(self) -> np.ndarray | None:
-        if self.render_mode is None:
-            return None
-        return self._batch.render(0)
-
-    def close(self) -> None:
-        self._batch.close()
+        return self.core.reset([world_seed], None if layout is None else [layout])

@@ -78,6 +78,7 @@ class FormationCore:
         zeros = np.zeros((self.n_worlds, self.n_robots))
         self.io.place(starts, zeros, np.zeros((self.n_worlds, 0, 2)), np.zeros((self.n_worlds, 0)))
         self.active = np.ones((self.n_worlds, self.n_robots), dtype=bool)
+        self._was_active = self.active.copy()
         self.distance = np.zeros((self.n_worlds, self.n_robots))
         self.formed_at = np.full(self.n_worlds, -1)
         self.formed_steps = np.zeros(self.n_worlds, dtype=np.int64)
@@ -144,13 +145,13 @@ class FormationCore:
         self.t += 1
         moved = np.linalg.norm(self.pos - before, axis=-1)
         self.distance += np.where(self.active, moved, 0.0)
-        dropped = np.zeros(want[:2], dtype=bool)
         for step, robot in self.config.dropouts:
             if step == self.t:
                 for b in range(self.n_worlds):
-                    if self.active[b, robot]:
-                        self.remove(b, robot)
-                        dropped[b, robot] = True
+                    self.remove(b, robot)
+        # robots gone since the last step (scheduled or removed by hand) terminate
+        dropped = self._was_active & ~self.active
+        self._was_active = self.active.copy()
         infos = self.metrics()
         formed = infos["formed"]
         self.formed_at = np.where((self.formed_at < 0) & formed, self.t, self.formed_at)

@@ -39,15 +39,14 @@ steps in formation since first formed), ``distance`` (mean path length: the ener
 
 from __future__ import annotations
 
-import functools
 from typing import Any
 
 import numpy as np
 from gymnasium import spaces
-from pettingzoo import ParallelEnv
 
 from swarmenv.envs.formation.config import make_config
 from swarmenv.envs.formation.core import FormationCore
+from swarmenv.envs.parallel import OneWorldParallelEnv
 from swarmenv.sim.render import Circle, Frame, Renderer
 
 __all__ = ["BatchedFormationEnv", "FormationEnv", "formation_frame"]
@@ -110,7 +109,7 @@ class BatchedFormationEnv:
         self._renderer.close()
 
 
-class FormationEnv(ParallelEnv):
+class FormationEnv(OneWorldParallelEnv):
     """The PettingZoo face (see the module card)."""
 
     metadata = {"render_modes": ["human", "rgb_array"], "name": "formation_v0", "render_fps": 10,
@@ -118,66 +117,11 @@ class FormationEnv(ParallelEnv):
 
     def __init__(self, robots: int | None = None, render_mode: str | None = None,
                  **config: Any) -> None:
-        self._batch = BatchedFormationEnv(1, robots, render_mode, **config)
-        self.config, self.core = self._batch.config, self._batch.core
+        batch = BatchedFormationEnv(1, robots, render_mode, **config)
         self.render_mode = render_mode
-        self.possible_agents = [f"robot_{i}" for i in range(self.config.n_robots)]
-        self.agents: list[str] = []
-        self._obs_space = spaces.Box(-np.inf, np.inf, (self.config.obs_size,), np.float32)
-        self._act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
-        self._rng = np.random.default_rng()
-
-    @functools.cache  # noqa: B019 - spaces must be the same object each call
-    def observation_space(self, agent: str) -> spaces.Box:
-        return self._obs_space
-
-    @functools.cache  # noqa: B019
-    def action_space(self, agent: str) -> spaces.Box:
-        return self._act_space
-
-    def _info(self, infos, agents) -> dict:
-        one = {k: np.asarray(v)[0].item() for k, v in infos.items()}
-        return {a: dict(one) for a in agents}
-
-    def reset(self, seed: int | None = None, options: dict | None = None):
-        if seed is not None:
-            self._rng = np.random.default_rng(seed)
-            world_seed = int(seed)
-        else:
-            world_seed = int(self._rng.integers(0, 2**63 - 1))
-        obs = self.core.reset([world_seed])
-        self.agents = list(self.possible_agents)
-        return ({a: obs[0, i] for i, a in enumerate(self.agents)},
-                self._info(self.core.metrics(), self.agents))
+        self._setup(batch, spaces.Box(-np.inf, np.inf, (batch.config.obs_size,), np.float32),
+                    spaces.Box(-1.0, 1.0, (2,), np.float32))
 
     def remove(self, agent: str) -> None:
-        """``agent`` drops out: it terminates at the next step."""
-        self.core.remove(0, self.possible_agents.index(agent))
-
-    def step(self, actions: dict[str, np.ndarray]):
-        if not self.agents:
-            raise RuntimeError("the episode is over; call reset() to start a new one")
-        missing = [a for a in self.agents if a not in actions]
-        unknown = sorted(set(actions) - set(self.agents))
-        if missing or unknown:
-            raise KeyError(f"actions must have one entry per live agent; unknown: {unknown}, "
-                           f"missing: {missing}")
-        arr = np.zeros((1, self.config.n_robots, 2))
-        for a in self.agents:
-            arr[0, self.possible_agents.index(a)] = np.asarray(actions[a], dtype=np.float64)
-        was = set(self.agents)
-        obs, rew, _, trunc, infos = self.core.step(arr)
-        idx = {a: i for i, a in enumerate(self.possible_agents)}
-        gone = {a for a in was if not self.core.active[0, idx[a]]}
-        live = [a for a in self.agents]
-        out = ({a: obs[0, idx[a]] for a in live}, {a: float(rew[0, idx[a]]) for a in live},
-               {a: a in gone for a in live}, {a: bool(trunc[0, idx[a]]) for a in live},
-               self._info(infos, live))
-        self.agents = [] if trunc[0].all() else [a for a in live if a not in gone]
-        return out
-
-    def render(self) -> np.ndarray | None:
-        return None if self.render_mode is None else self._batch.render(0)
-
-    def close(self) -> None:
-        self._batch.close()
+        """``agent`` drops out now: it is reported terminated at the next step."""
+        self.core.remove(0, self._index[agent])
