@@ -8,6 +8,9 @@ result does not depend on how the batch is split.
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
+import sys
+import warnings
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
@@ -70,6 +73,18 @@ def run_job(job: Job) -> tuple[np.ndarray, np.ndarray]:
     for _ in range(job.steps):
         obs, *_ = env.step(controller.act(obs))
     return env.fitness(), env.counts()
+
+
+def _spawn_safe() -> bool:
+    """Whether spawned workers can re-import ``__main__`` (not so for ``python - < script``)."""
+    main = sys.modules.get("__main__")
+    path = getattr(main, "__file__", None)
+    if path is None or os.path.exists(path):
+        return True
+    warnings.warn(f"worker processes cannot re-import the main module {path!r}; evaluating in "
+                  "this process (run a script file, or pass workers=1)", RuntimeWarning,
+                  stacklevel=3)
+    return False
 
 
 def _worker_init() -> None:
@@ -142,8 +157,8 @@ class Evaluator:
 
             remote = ray.remote(run_job)
             return ray.get([remote.remote(job) for job in jobs])
-        if len(jobs) == 1:
-            return [run_job(jobs[0])]
+        if len(jobs) == 1 or not _spawn_safe():
+            return [run_job(job) for job in jobs]
         if self._pool is None:
             # spawn: torch and numba thread pools do not survive fork reliably
             self._pool = ProcessPoolExecutor(self.workers, mp.get_context("spawn"),
