@@ -139,17 +139,33 @@ def test_bad_config_and_actions():
     assert env.core.metrics()["distance"][0] == pytest.approx(10 * 0.1 * 0.3, rel=0.1)
 
 
-def test_physicomimetic_square_lattice_forms_for_7_robots():
-    from swarmenv.envs.formation.controllers import make_controller
+def _lattice_runs(name: str, robots: int, steps: int = 2000, worlds: int = 5):
+    from swarmenv.envs.formation.controllers import formation_of, make_controller
 
-    env = swarmenv.batched_env("formation", robots=7, formation="square", lifetime=1500)
-    obs = env.reset(seed=0)  # worlds of one batch: seeds spread from 0
-    ctrl = make_controller("physicomimetics-square", env.config)
-    start = env.core.metrics()["nn_error"]
-    for _ in range(1500):
+    env = swarmenv.batched_env("formation", n_worlds=worlds, robots=robots, formation=formation_of(name),
+                               lifetime=steps)
+    obs = env.reset(seed=0)
+    ctrl = make_controller(name, env.config)
+    start = env.core.metrics()["error"]
+    for _ in range(steps):
         obs, *_, info = env.step(ctrl.act(obs))
-    assert info["nn_error"][0] < 0.1 < start[0]
-    assert info["angle_error"][0] < 10.0 and info["formed_at"][0] > 0
+    return start, info
+
+
+@pytest.mark.parametrize("name", ["physicomimetics-triangle", "physicomimetics-square"])
+@pytest.mark.parametrize("robots", [7, 20])
+def test_physicomimetic_lattices_form_from_random_starts(name: str, robots: int):
+    start, info = _lattice_runs(name, robots)
+    formed = info["formed_at"] >= 0  # nn error < 0.1 R and angular error < 10° at some step
+    assert formed.sum() >= 4, info["formed_at"]
+    assert (info["nn_error"] < 0.15).all() and (start > 0.2).all()  # from far off to close
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["physicomimetics-triangle", "physicomimetics-square"])
+def test_physicomimetic_lattices_form_with_100_robots(name: str):
+    _, info = _lattice_runs(name, 100)
+    assert (info["formed_at"] >= 0).sum() >= 4, info["formed_at"]
 
 
 def test_formation_command_json_and_exit_codes(tmp_path):

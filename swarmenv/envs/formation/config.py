@@ -45,6 +45,8 @@ class FormationConfig:
     """Steps per episode (truncation)."""
     start_density: float = 1.2
     """Start area per robot in R²: robots start uniformly in a square of n·density·R²."""
+    connected_start: bool = True
+    """Redraw random starts until the sensing graph is connected."""
     walls: bool = False
     """Wall in the arena (otherwise an open plane)."""
     arena: float | None = None

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from swarmenv.envs.formation.config import FormationConfig
-from swarmenv.envs.formation.shapes import CHAINS, chain_layout, chain_links
+from swarmenv.envs.formation.shapes import CHAINS, chain_layout
 
 __all__ = ["CONTROLLERS", "ChainController", "Physicomimetics", "make_controller"]
 
@@ -23,24 +23,29 @@ def _neighbours(obs: np.ndarray, k: int):
 
 class Physicomimetics:
     """Artificial physics (Spears et al.): ``F = G / r^p`` toward neighbours beyond the desired
-    distance D and away from those inside it, for neighbours within 1.5·D, capped at F_max,
-    integrated with viscous friction. With two spins (even and odd ids), same-spin neighbours
-    want √2·D and the others D, which makes a square lattice instead of a triangular one.
+    distance D and away from those inside it, for neighbours within 1.5·D, capped at F_max
+    (``repel``·F_max for repulsion), integrated with viscous friction. With two spins (even
+    and odd ids), same-spin neighbours want √2·D and the others D, which makes a square
+    lattice instead of a triangular one. A robot that loses all neighbours heads back to
+    where it last saw them.
     """
 
     def __init__(self, config: FormationConfig, square: bool = False, gravity: float | None = None,
                  power: float = 2.0, f_max: float = 1.0, friction: float = 0.4,
-                 gain: float = 0.6) -> None:
+                 gain: float = 0.6, repel: float = 3.0) -> None:
         self.k = config.max_neighbours
         self.spacing = config.spacing
         self.square = square
         self.gravity = f_max * config.spacing ** power if gravity is None else gravity
         self.power, self.f_max, self.friction, self.gain = power, f_max, friction, gain
+        self.repel = repel
+        self.step_m = config.v_max * config.dt  # metres moved a step at full speed
         self.v: np.ndarray | None = None
+        self.home: np.ndarray | None = None
 
     def reset(self, n_worlds: int) -> None:
-        """Forget the velocities (a new episode)."""
-        self.v = None
+        """Forget the velocities and the swarm's last seen place (a new episode)."""
+        self.v = self.home = None
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         present, rng, bearing, ids = _neighbours(obs, self.k)
@@ -49,73 +54,98 @@ class Physicomimetics:
         if self.square:
             want = np.where((ids % 2) == (own % 2), math.sqrt(2.0) * self.spacing, want)
         use = present & (rng <= 1.5 * want) & (rng > 1e-9)
-        mag = np.minimum(self.gravity / np.maximum(rng, 1e-9) ** self.power, self.f_max)
-        sign = np.where(rng > want, 1.0, -1.0)
-        f = np.where(use, sign * mag, 0.0)
+        raw = self.gravity / np.maximum(rng, 1e-9) ** self.power
+        # repulsion may exceed the attraction cap, or neighbours pulling from all sides
+        # jam pairs of robots together (the clustering failure of plain artificial physics)
+        f = np.where(rng > want, np.minimum(raw, self.f_max), -np.minimum(raw, self.repel * self.f_max))
+        f = np.where(use, f, 0.0)
         force = np.stack([(f * np.cos(bearing)).sum(-1), (f * np.sin(bearing)).sum(-1)], axis=-1)
         if self.v is None or self.v.shape != force.shape:
             self.v = np.zeros_like(force)
+            self.home = np.zeros_like(force)
         self.v = (1.0 - self.friction) * self.v + self.gain * force
+        # a robot that lost everyone heads back to where it last saw its neighbours
+        seen = present.any(-1)
+        rel = np.stack([rng * np.cos(bearing), rng * np.sin(bearing)], -1)
+        centroid = (rel * present[..., None]).sum(2) / np.maximum(present.sum(-1), 1)[..., None]
+        lost = ~seen & (np.linalg.norm(self.home, axis=-1) > 1e-6)
+        back = self.home / np.maximum(np.linalg.norm(self.home, axis=-1, keepdims=True), 1e-9)
+        self.v = np.where(lost[..., None], back, self.v)
         norm = np.linalg.norm(self.v, axis=-1, keepdims=True)
         self.v = np.where(norm > 1.0, self.v / np.maximum(norm, 1e-12), self.v)
-        self.v[obs[..., 0] < 0] = 0.0
+        self.home = np.where(seen[..., None], centroid, self.home - self.v * self.step_m)
         return self.v.copy()
 
 
 class ChainController:
     """Chain formations: every robot keeps its place beside a *friend*.
 
-    From the ids of the neighbours it senses, a robot picks as friend the nearest lower id on
-    its own arm (else the lowest id it senses, the leader's side) and steers to its place
-    relative to that friend; a robot sensing no lower id leads (it holds still, or heads for
-    the goal). Drop-outs need no repair: the next lower id simply becomes the friend.
+    A robot knows the formation's shape and its own slot in it (from its id). Each sensed
+    neighbour j tells it where its own place is, ``rel_j + target_i − target_j``, exactly so
+    once j is in place; a robot trusts the lowest id it has seen (the leader, robot 0, holds
+    still and is always right) and remembers that estimate while it travels, updating it by
+    its own motion. Once its friend (the previous robot on its arm) is in sight it steers to
+    the friend's side directly. After a drop-out the next lower id on the arm is the friend.
     """
 
-    def __init__(self, config: FormationConfig, formation: str, gain: float = 1.5,
-                 avoid: float = 0.5) -> None:
+    def __init__(self, config: FormationConfig, formation: str, gain: float = 1.0,
+                 avoid: float = 0.3, patience: int = 100) -> None:
         if formation not in CHAINS:
             raise ValueError(f"unknown chain formation {formation!r}; valid: {', '.join(CHAINS)}")
         self.k = config.max_neighbours
         self.spacing = config.spacing
-        self.arm, target = chain_layout(formation, config.n_robots, config.spacing)
-        self.links = chain_links(self.arm, target)
-        self.v_max = config.v_max
-        self.gain, self.avoid = gain, avoid
+        self.arm, self.target = chain_layout(formation, config.n_robots, config.spacing)
+        self.v_max, self.step_m = config.v_max, config.v_max * config.dt
+        self.gain, self.avoid, self.patience = gain, avoid, patience
         self.goal_at = 1 + 4 * config.max_neighbours
+        self.place: np.ndarray | None = None
+
+    def reset(self, n_worlds: int) -> None:
+        """Forget the remembered places (a new episode)."""
+        self.place = None
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         present, rng, bearing, ids = _neighbours(obs, self.k)
         own = obs[..., 0].astype(np.int64)
         rel = np.stack([rng * np.cos(bearing), rng * np.sin(bearing)], axis=-1)  # [B, R, k, 2]
-        lower = present & (ids < own[..., None])
-        same_arm = lower & (self.arm[ids] == self.arm[own][..., None])
-        # friend: highest lower id on my arm, else the lowest id I can sense
-        score_arm = np.where(same_arm, ids, -1)
-        score_low = np.where(lower, -ids, -(10 ** 9))
-        pick_arm = np.argmax(score_arm, axis=-1)
-        pick_low = np.argmax(score_low, axis=-1)
-        has_arm = same_arm.any(-1)
-        has_low = lower.any(-1)
-        pick = np.where(has_arm, pick_arm, pick_low)
-        friend_id = np.take_along_axis(ids, pick[..., None], -1)[..., 0]
+        if self.place is None or self.place.shape != (*own.shape, 2):
+            self.place = np.zeros((*own.shape, 2))
+            self.ref = np.full(own.shape, np.iinfo(np.int64).max, dtype=np.int64)
+            self.age = np.zeros(own.shape, dtype=np.int64)
+        estimate = rel + self.target[own][:, :, None, :] - self.target[ids]
+        # the best reference in sight: the lowest id (leaders first); stale ones are dropped
+        cand = np.where(present, ids, np.iinfo(np.int64).max)
+        best = np.argmin(cand, axis=-1)
+        best_id = np.take_along_axis(cand, best[..., None], -1)[..., 0]
+        best_est = np.take_along_axis(estimate, best[..., None, None].repeat(2, -1), 2)[:, :, 0]
+        self.age += 1
+        stale = self.age > self.patience
+        take = (best_id < own) & ((best_id <= self.ref) | stale)
+        self.place = np.where(take[..., None], best_est, self.place)
+        self.ref = np.where(take, best_id, self.ref)
+        self.age = np.where(take, 0, self.age)
+        # the friend in sight: the highest lower id on my arm
+        on_arm = present & (ids < own[..., None]) & (self.arm[ids] == self.arm[own][..., None])
+        pick = np.argmax(np.where(on_arm, ids, -1), axis=-1)
+        has_friend = on_arm.any(-1)
+        friend = np.take_along_axis(ids, pick[..., None], -1)[..., 0]
         friend_rel = np.take_along_axis(rel, pick[..., None, None].repeat(2, -1), 2)[:, :, 0]
-        # my place beside the friend; a friend off my arm (not yet found) is only approached
-        place = np.where(has_arm[..., None], self.links[own], 0.0)
-        err = friend_rel + place
-        del friend_id
-        v = np.where(has_low[..., None], self.gain * err, 0.0)
-        # leaders head for the goal, if there is one
+        direct = friend_rel + self.target[own] - self.target[friend]
+        err = np.where(has_friend[..., None], direct, self.place)
+        leader = own == np.minimum(np.where(present, ids, own[..., None]).min(-1), own)
+        leader &= self.ref == np.iinfo(np.int64).max  # never saw anyone lower
+        v = np.where(leader[..., None], 0.0, self.gain * err)
         goal = obs[..., self.goal_at] > 0.5
         g = np.stack([obs[..., self.goal_at + 1] * np.cos(obs[..., self.goal_at + 2]),
                       obs[..., self.goal_at + 1] * np.sin(obs[..., self.goal_at + 2])], -1)
-        v = np.where((~has_low & goal)[..., None], 0.5 * g, v)
-        # keep clear of anyone much closer than the spacing
-        close = present & (rng < 0.5 * self.spacing) & (rng > 1e-9)
+        v = np.where((leader & goal)[..., None], 0.5 * g, v)
+        close = present & (rng < 0.6 * self.spacing) & (rng > 1e-9)
         push = np.where(close[..., None], -rel / np.maximum(rng, 1e-9)[..., None] ** 2, 0.0).sum(2)
-        v = v + self.avoid * self.spacing * push
-        v = v / self.v_max / 2.0  # metres of error → fractions of top speed (2 s to close)
+        v = (v + self.avoid * self.spacing * push) / self.v_max / 2.0  # close the error in ~2 s
         norm = np.linalg.norm(v, axis=-1, keepdims=True)
-        return np.where(norm > 1.0, v / np.maximum(norm, 1e-12), v)
+        v = np.where(norm > 1.0, v / np.maximum(norm, 1e-12), v)
+        self.place = self.place - v * self.step_m  # my own motion moves the remembered place
+        return v
 
 
 def make_controller(name: str, config: FormationConfig):

@@ -28,6 +28,17 @@ __all__ = ["FormationCore"]
 _PARK = -1.0e4  # where robots that dropped out wait, far from everything
 
 
+def _connected(points: np.ndarray, radius: float) -> bool:
+    near = np.linalg.norm(points[:, None] - points[None], axis=-1) <= radius
+    seen = np.zeros(len(points), dtype=bool)
+    seen[0] = True
+    frontier = seen.copy()
+    while frontier.any():
+        frontier = near[frontier].any(axis=0) & ~seen
+        seen |= frontier
+    return bool(seen.all())
+
+
 class FormationCore:
     """Formation control in ``n_worlds`` worlds (spec/formation.md).
 
@@ -88,6 +99,17 @@ class FormationCore:
         return self.observe()
 
     def _start(self, rng: np.random.Generator) -> np.ndarray:
+        """Uniform starts without overlap; with ``connected_start``, redrawn until every robot
+        can reach every other through sensed neighbours (formation control needs that)."""
+        cfg = self.config
+        for _ in range(1000):
+            out = self._scatter(rng)
+            if not cfg.connected_start or _connected(out, cfg.sensing):
+                return out
+        raise ValueError("could not draw a connected start; lower start_density or raise "
+                         "sensing_radius")
+
+    def _scatter(self, rng: np.random.Generator) -> np.ndarray:
         cfg = self.config
         side = cfg.start_side
         gap = 2 * cfg.robot_radius + 0.05
@@ -152,11 +174,7 @@ class FormationCore:
         # robots gone since the last step (scheduled or removed by hand) terminate
         dropped = self._was_active & ~self.active
         self._was_active = self.active.copy()
-        infos = self.metrics()
-        formed = infos["formed"]
-        self.formed_at = np.where((self.formed_at < 0) & formed, self.t, self.formed_at)
-        self.formed_steps += (self.formed_at >= 0) & formed
-        infos = self.metrics()
+        infos = self.metrics(update=True)
         reward = np.repeat(-infos["error"][:, None], self.n_robots, axis=1)
         truncated = np.full(want[:2], self.t >= self.config.lifetime)
         return self.observe(), reward, dropped, truncated, infos
@@ -205,8 +223,9 @@ class FormationCore:
         obs[~self.active] = 0.0
         return obs
 
-    def metrics(self) -> dict[str, np.ndarray]:
-        """Per-world formation metrics (spec/formation.md)."""
+    def metrics(self, update: bool = False) -> dict[str, np.ndarray]:
+        """Per-world formation metrics (spec/formation.md); ``update`` books this step's
+        'formed' state into ``formed_at`` and the in-formation share (once a step)."""
         cfg = self.config
         out = {"nn_error": nn_error(self.pos, self.active, cfg.spacing)}
         if self.chain:
@@ -218,6 +237,9 @@ class FormationCore:
                                              LATTICE_ANGLE[cfg.formation])
             out["error"] = out["nn_error"]
             out["formed"] = (out["nn_error"] < cfg.formed_error) & (out["angle_error"] < cfg.formed_angle)
+        if update:
+            self.formed_at = np.where((self.formed_at < 0) & out["formed"], self.t, self.formed_at)
+            self.formed_steps += (self.formed_at >= 0) & out["formed"]
         since = np.maximum(self.t - self.formed_at + 1, 1)
         out["in_formation"] = np.where(self.formed_at >= 0, self.formed_steps / since, 0.0)
         out["formed_at"] = self.formed_at.copy()

@@ -90,22 +90,29 @@ def nn_error(pos: np.ndarray, active: np.ndarray, spacing: float) -> np.ndarray:
     return np.nan_to_num(np.nanmean(err, axis=1), nan=0.0) if err.size else np.zeros(len(pos))
 
 
-def angle_error(pos: np.ndarray, active: np.ndarray, spacing: float, base: float) -> np.ndarray:
+def angle_error(pos: np.ndarray, active: np.ndarray, spacing: float, base: float,
+                k: int = 8) -> np.ndarray:
     """Mean deviation (degrees) of the angles between a robot's close neighbours (within
-    1.2·R) from multiples of ``base`` (60° triangular, 90° square) ``[B]``."""
+    1.2·R, at most its ``k`` nearest) from multiples of ``base`` (60° triangular, 90° square)
+    ``[B]``."""
     d = _pairwise(pos, active)
-    close = d < 1.2 * spacing
-    diff = pos[:, None, :, :] - pos[:, :, None, :]
-    bearing = np.degrees(np.arctan2(diff[..., 1], diff[..., 0]))  # [B, i, j]: i -> j
-    rel = bearing[:, :, :, None] - bearing[:, :, None, :]  # [B, i, j, k]
+    k = min(k, pos.shape[1] - 1)
+    if k < 2:
+        return np.zeros(len(pos))
+    near = np.argpartition(d, k - 1, axis=2)[:, :, :k]  # [B, i, k]
+    dk = np.take_along_axis(d, near, axis=2)
+    close = dk < 1.2 * spacing
+    other = np.take_along_axis(pos[:, None, :, :].repeat(pos.shape[1], 1),
+                               near[..., None].repeat(2, -1), axis=2)
+    diff = other - pos[:, :, None, :]
+    bearing = np.degrees(np.arctan2(diff[..., 1], diff[..., 0]))  # [B, i, k]
+    rel = bearing[..., :, None] - bearing[..., None, :]  # [B, i, k, k]
     dev = np.mod(rel, base)
     dev = np.minimum(dev, base - dev)
-    pair = close[:, :, :, None] & close[:, :, None, :]
-    n = pos.shape[1]
-    pair &= ~np.eye(n, dtype=bool)[None, None]
-    total = np.where(pair, dev, 0.0).sum(axis=(1, 2, 3))
+    pair = close[..., :, None] & close[..., None, :] & ~np.eye(k, dtype=bool)
     count = pair.sum(axis=(1, 2, 3))
-    return np.where(count > 0, total / np.maximum(count, 1), 0.0)
+    return np.where(count > 0, np.where(pair, dev, 0.0).sum(axis=(1, 2, 3)) / np.maximum(count, 1),
+                    0.0)
 
 
 def chain_error(pos: np.ndarray, friends: np.ndarray, links: np.ndarray,
