@@ -89,14 +89,14 @@ class ChainController:
     """
 
     def __init__(self, config: FormationConfig, formation: str, gain: float = 1.0,
-                 avoid: float = 0.3, patience: int = 100) -> None:
+                 avoid: float = 0.3, patience: int = 100, search: int = 400) -> None:
         if formation not in CHAINS:
             raise ValueError(f"unknown chain formation {formation!r}; valid: {', '.join(CHAINS)}")
         self.k = config.max_neighbours
         self.spacing = config.spacing
         self.arm, self.target = chain_layout(formation, config.n_robots, config.spacing)
         self.v_max, self.step_m = config.v_max, config.v_max * config.dt
-        self.gain, self.avoid, self.patience = gain, avoid, patience
+        self.gain, self.avoid, self.patience, self.search = gain, avoid, patience, search
         self.goal_at = 1 + 4 * config.max_neighbours
         self.place: np.ndarray | None = None
 
@@ -132,9 +132,14 @@ class ChainController:
         friend_rel = np.take_along_axis(rel, pick[..., None, None].repeat(2, -1), 2)[:, :, 0]
         direct = friend_rel + self.target[own] - self.target[friend]
         err = np.where(has_friend[..., None], direct, self.place)
-        leader = own == np.minimum(np.where(present, ids, own[..., None]).min(-1), own)
-        leader &= self.ref == np.iinfo(np.int64).max  # never saw anyone lower
-        v = np.where(leader[..., None], 0.0, self.gain * err)
+        # never saw a lower id: search toward the leader's side of the formation for a while,
+        # then take the lead (robot 0 leads from the start)
+        unseen = self.ref == np.iinfo(np.int64).max
+        leader = unseen & ((own == 0) | (self.age > self.search))
+        front = -self.target[own]
+        front = front / np.maximum(np.linalg.norm(front, axis=-1, keepdims=True), 1e-9)
+        v = np.where(unseen[..., None], 0.5 * self.v_max * 2.0 * front, self.gain * err)
+        v = np.where(leader[..., None], 0.0, v)
         goal = obs[..., self.goal_at] > 0.5
         g = np.stack([obs[..., self.goal_at + 1] * np.cos(obs[..., self.goal_at + 2]),
                       obs[..., self.goal_at + 1] * np.sin(obs[..., self.goal_at + 2])], -1)
