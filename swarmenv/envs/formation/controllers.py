@@ -136,9 +136,15 @@ class ChainController:
         # then take the lead (robot 0 leads from the start)
         unseen = self.ref == np.iinfo(np.int64).max
         leader = unseen & ((own == 0) | (self.age > self.search))
+        # searching: follow the lowest id in sight (it knows more), or head for the front
         front = -self.target[own]
         front = front / np.maximum(np.linalg.norm(front, axis=-1, keepdims=True), 1e-9)
-        v = np.where(unseen[..., None], 0.5 * self.v_max * 2.0 * front, self.gain * err)
+        lowest_rel = np.take_along_axis(rel, best[..., None, None].repeat(2, -1), 2)[:, :, 0]
+        any_seen = present.any(-1)
+        follow = lowest_rel * (1.0 - 0.8 * self.spacing
+                               / np.maximum(np.linalg.norm(lowest_rel, axis=-1, keepdims=True), 1e-9))
+        search = np.where(any_seen[..., None], follow, self.v_max * front)
+        v = np.where(unseen[..., None], search, self.gain * err)
         v = np.where(leader[..., None], 0.0, v)
         goal = obs[..., self.goal_at] > 0.5
         g = np.stack([obs[..., self.goal_at + 1] * np.cos(obs[..., self.goal_at + 2]),
