@@ -6,9 +6,8 @@ from dataclasses import dataclass
 
 import pymunk
 
-__all__ = ["Body", "RobotSpec", "World"]
+__all__ = ["RobotSpec", "World"]
 
-Body = pymunk.Body
 
 @dataclass(frozen=True)
 class RobotSpec:
