@@ -20,6 +20,7 @@ from swarmenv.envs.formation.shapes import (
     chain_links,
     nn_error,
 )
+from swarmenv.sensing.range_bearing import range_bearing
 from swarmenv.sim.batch import WorldBatch
 from swarmenv.sim.world import RobotSpec, World
 
@@ -184,23 +185,11 @@ class FormationCore:
         """Observations ``[B, R, obs_size]`` (float32)."""
         cfg = self.config
         b, n, k = self.n_worlds, self.n_robots, cfg.max_neighbours
-        diff = self.pos[:, None, :, :] - self.pos[:, :, None, :]  # [B, i, j]: from i to j
-        rng = np.linalg.norm(diff, axis=-1)
-        bearing = np.arctan2(diff[..., 1], diff[..., 0])
-        if cfg.range_noise > 0 or cfg.bearing_noise > 0:
-            for w, gen in enumerate(self.rngs):
-                rng[w] *= 1.0 + cfg.range_noise * gen.standard_normal((n, n))
-                bearing[w] += cfg.bearing_noise * gen.standard_normal((n, n))
-        rng[:, np.arange(n), np.arange(n)] = np.inf
-        rng = np.where(self.active[:, None, :], rng, np.inf)
-        order = np.argsort(rng, axis=2)[:, :, :k]
-        r_k = np.take_along_axis(rng, order, axis=2)
-        b_k = np.take_along_axis(bearing, order, axis=2)
-        present = r_k <= cfg.sensing
+        present, r_k, b_k, ids = range_bearing(self.pos, self.active, k, cfg.sensing, self.rngs,
+                                               cfg.range_noise, cfg.bearing_noise)
         obs = np.zeros((b, n, cfg.obs_size), dtype=np.float32)
         obs[..., 0] = np.arange(n)
-        nb = np.stack([present, np.where(present, r_k, 0.0), np.where(present, b_k, 0.0),
-                       np.where(present, order, 0)], axis=-1).reshape(b, n, -1)
+        nb = np.stack([present, r_k, b_k, ids], axis=-1).reshape(b, n, -1)
         obs[..., 1:1 + nb.shape[2]] = nb
         centre = cfg.arena_side / 2
         base = 1 + 4 * k
