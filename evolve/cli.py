@@ -36,10 +36,11 @@ def _run_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_run(argv: list[str]) -> int:
-    from evolve.loop import run
+    from evolve.loop import default_run_dir, run
 
     args = _run_parser().parse_args(argv)
     if args.resume:
+        print(f"resuming {args.resume}", file=sys.stderr)
         result = run(None, args.resume, resume=True, generations=args.generations,
                      progress=not args.quiet)
     else:
@@ -49,7 +50,12 @@ def _cmd_run(argv: list[str]) -> int:
                               lifetimes=args.lifetimes, steps=args.steps, robots=args.robots,
                               seed=args.seed, workers=args.workers, backend=args.backend,
                               neat_config=args.neat_config)
-        result = run(config, args.run_dir, progress=not args.quiet)
+        from hyperneat.neat_config import load
+
+        load(config.neat_config, coadaptive=config.coadaptive)  # bad configs fail before we start
+        run_dir = Path(args.run_dir) if args.run_dir else default_run_dir(config)
+        print(f"run directory: {run_dir}", file=sys.stderr)
+        result = run(config, run_dir, progress=not args.quiet)
     stats = result.stats
     print(f"{result.path}: {len(stats)} generations, best fitness "
           f"{stats.best_fitness.max():.4f}, champion {result.path / 'champion.json'}")
@@ -136,3 +142,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:  # e.g. a morphology name, a run without a champion
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("interrupted: every finished generation is checkpointed; carry on with "
+              "python -m evolve --resume <run directory>", file=sys.stderr)
+        return 130

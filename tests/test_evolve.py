@@ -165,6 +165,7 @@ def test_a_bad_neat_config_exits_2(tmp_path: Path):
     bad.write_text(default_path().read_text().replace("conn_add_prob           = 0.8\n", ""))
     proc = cli("--neat-config", str(bad), "--run-dir", str(tmp_path / "r"), check=False)
     assert proc.returncode == 2 and "missing: conn_add_prob" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and not (tmp_path / "r").exists()
 
 
 def test_bench_prints_both_paths():
