@@ -9,7 +9,7 @@ import neat
 import numpy as np
 
 import swarmenv
-from evolve.evaluation import Evaluator, world_seeds
+from evolve.evaluation import Evaluator, generation_seeds
 from hyperneat.neat_config import load
 from hyperneat.reference import reference_network
 from swarmenv.morphologies import get
@@ -49,9 +49,9 @@ def _naive(task: str, morphology: str, robots: int, steps: int, genomes, config,
 def _fast(task, morphology, robots, steps, workers, genomes, config, lifetimes, seed) -> float:
     with Evaluator(task, morphology, robots, steps, workers) as ev:
         # warm-up: JIT caches and worker start-up are paid once a run, not a generation
-        ev.evaluate(genomes[:max(1, workers)], config, world_seeds(seed, 0, 1))
+        ev.evaluate(genomes[:max(1, workers)], config, generation_seeds(seed, 0, 1))
         t0 = time.perf_counter()
-        ev.evaluate(genomes, config, world_seeds(seed, 1, lifetimes))
+        ev.evaluate(genomes, config, generation_seeds(seed, 1, lifetimes))
         return time.perf_counter() - t0
 
 

@@ -23,7 +23,7 @@ from hyperneat.network import SubstrateController
 from hyperneat.substrate import Substrate, SubstrateWeights
 from swarmenv.morphologies import Morphology, get
 
-__all__ = ["Evaluator", "Job", "env_morphology", "run_job", "world_seeds"]
+__all__ = ["Evaluator", "Job", "champion_flags", "env_morphology", "generation_seeds", "run_job"]
 
 
 def env_morphology(morphology: str | Morphology) -> Morphology:
@@ -33,7 +33,18 @@ def env_morphology(morphology: str | Morphology) -> Morphology:
     return m.with_flags([True] * len(m)) if m.enabled is not None else m
 
 
-def world_seeds(seed: int, generation: int, lifetimes: int) -> list[int]:
+def champion_flags(genome: neat.DefaultGenome, morphology: str | Morphology) -> np.ndarray | None:
+    """Sensor flags ``[1, I]`` for running ``genome`` on ``morphology``: none unless it is
+    co-adaptive (morphology 5); then the genome's own flags, or the morphology's start flags
+    for a genome evolved without any."""
+    m = get(morphology)
+    if m.enabled is None:
+        return None
+    own = getattr(genome, "sensor_flags", None)
+    return np.array([own if own else m.flags], dtype=bool)
+
+
+def generation_seeds(seed: int, generation: int, lifetimes: int) -> list[int]:
     """Layout seeds of one generation's lifetimes: shared by its genomes, new each generation."""
     state = np.random.SeedSequence([seed, generation]).generate_state(lifetimes, np.uint64)
     return [int(s) & (2**63 - 1) for s in state]

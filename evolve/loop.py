@@ -16,9 +16,9 @@ from tqdm.auto import tqdm
 
 from evolve import checkpoint
 from evolve.config import ConfigError, EvolveConfig
-from evolve.evaluation import Evaluator, world_seeds
+from evolve.evaluation import Evaluator, generation_seeds
 from evolve.results import atomic_write, plot_fitness, read_stats, write_champion, write_stats
-from hyperneat.neat_config import NeatConfigError, load
+from hyperneat.neat_config import NeatConfigError, default_path, load
 
 __all__ = ["Run", "RunDirError", "default_run_dir", "load_run", "run"]
 
@@ -104,7 +104,7 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
             raise ConfigError(str(exc)) from exc
         path.mkdir(parents=True, exist_ok=True)
         neat_path = path / "neat.ini"
-        atomic_write(neat_path, Path(source or _shipped(config)).read_text())
+        atomic_write(neat_path, Path(source or default_path(config.coadaptive)).read_text())
         atomic_write(path / "config.toml", config.to_toml())
     neat_config = _neat_config(config, neat_path)
     ckpt_dir = path / "checkpoints"
@@ -123,7 +123,7 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
         while pop.generation < config.generations:
             gen = pop.generation
             t0 = time.perf_counter()
-            seeds = world_seeds(config.seed, gen, config.lifetimes)
+            seeds = generation_seeds(config.seed, gen, config.lifetimes)
             evaluated: list[neat.DefaultGenome] = []
 
             def fitness_function(genomes, neat_cfg, seeds=seeds, evaluated=evaluated):
@@ -157,12 +157,6 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
         plot_fitness(rows, path / "fitness.png",
                      title=f"{config.task}, morphology {config.morphology}, seed {config.seed}")
     return load_run(path)
-
-
-def _shipped(config: EvolveConfig) -> Path:
-    from hyperneat.neat_config import default_path
-
-    return default_path(config.coadaptive)
 
 
 def _prune(directory: Path, keep: int = 2) -> None:

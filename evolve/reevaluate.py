@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from evolve.evaluation import Evaluator, world_seeds
+from evolve.evaluation import Evaluator, champion_flags, generation_seeds
 from evolve.results import atomic_write
 from swarmenv.morphologies import get
 
@@ -50,17 +50,13 @@ def reevaluate(run, morphologies: Sequence[str | int] = ("1", "2", "3", "4", "5"
     cfg = run.config
     names = [get(str(m)).name for m in morphologies]
     steps = steps or cfg.steps
-    seeds = world_seeds(cfg.seed, REEVALUATION_STREAM, lifetimes)
+    seeds = generation_seeds(cfg.seed, REEVALUATION_STREAM, lifetimes)
     frames = []
     for name in names:
         with Evaluator(cfg.task, name, cfg.robots, steps, workers or cfg.n_workers, cfg.backend,
                        cfg.threshold, cfg.max_weight) as ev:
             w = ev.weights([run.champion], run.neat_config)
-            flags = None
-            if ev.coadaptive:
-                own_flags = getattr(run.champion, "sensor_flags", None)
-                flags = np.array([own_flags if own_flags else get(name).flags], dtype=bool)
-            fit, counts = ev.evaluate_weights(w, flags, seeds)
+            fit, counts = ev.evaluate_weights(w, champion_flags(run.champion, name), seeds)
         frames.append(pd.DataFrame({"morphology": name, "lifetime": np.arange(lifetimes),
                                     "fitness": fit[0], "n_A": counts[0, :, 0],
                                     "n_B": counts[0, :, 1], "n_C": counts[0, :, 2]}))

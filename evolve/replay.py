@@ -4,11 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 from tqdm.auto import tqdm
 
 import swarmenv
-from evolve.evaluation import env_morphology
+from evolve.evaluation import champion_flags, env_morphology
 from hyperneat.cppn import TorchCPPN
 from hyperneat.network import SubstrateController
 from hyperneat.substrate import Substrate
@@ -36,11 +35,7 @@ def replay(run, morphology: str | int | None = None, out: str | Path | None = No
                                n_robots=cfg.robots, lifetime=steps, render_mode="rgb_array")
     weights = Substrate(m, cfg.threshold, cfg.max_weight).weights(
         [TorchCPPN(run.champion, run.neat_config)])
-    flags = None
-    if get(name).enabled is not None:
-        own = getattr(run.champion, "sensor_flags", None)
-        flags = np.array([own if own else get(name).flags], dtype=bool)
-    controller = SubstrateController(weights, [0], flags)
+    controller = SubstrateController(weights, [0], champion_flags(run.champion, name))
     obs = env.reset(seed=[seed])
     frames = [env.render()]
     for t in tqdm(range(steps), desc=f"replay m{name}", unit="step", disable=not progress):

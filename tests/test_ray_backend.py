@@ -7,7 +7,7 @@ import pytest
 
 ray = pytest.importorskip("ray")
 
-from evolve.evaluation import Evaluator, world_seeds  # noqa: E402
+from evolve.evaluation import Evaluator, generation_seeds  # noqa: E402
 from hyperneat.neat_config import load  # noqa: E402
 from tests.test_hyperneat import evolved_genomes  # noqa: E402
 
@@ -22,7 +22,7 @@ def cluster():
 def test_ray_evaluation_equals_in_process_evaluation(cluster):
     config = load()
     genomes = evolved_genomes(config, 4, seed=11)
-    seeds = world_seeds(3, 0, 2)
+    seeds = generation_seeds(3, 0, 2)
     with Evaluator("level1", "3", 15, 120, workers=2, backend="ray") as ev:
         on_ray, counts_ray = ev.evaluate(genomes, config, seeds)
     with Evaluator("level1", "3", 15, 120, workers=1) as ev:

@@ -32,10 +32,8 @@ def _cols(layout: pb.Layout, field: pb.BodyFields) -> slice:
 
 _POSE = pb.BodyFields.ANGLE | pb.BodyFields.POSITION
 _POSE_LAYOUT = pb.get_body_layout(_POSE)
-_ANGLE = _POSE_LAYOUT[pb.BodyFields.ANGLE][0]
-_XY = slice(_POSE_LAYOUT[pb.BodyFields.POSITION][0], _POSE_LAYOUT[pb.BodyFields.POSITION][0] + 2)
-assert (_ANGLE, _XY) == (_GET_LAYOUT[pb.BodyFields.ANGLE][0],
-                         slice(*(lambda o: (o, o + 2))(_GET_LAYOUT[pb.BodyFields.POSITION][0])))
+_ANG, _POS = _GET_LAYOUT[pb.BodyFields.ANGLE][0], _cols(_GET_LAYOUT, pb.BodyFields.POSITION)
+_PANG, _PPOS = _POSE_LAYOUT[pb.BodyFields.ANGLE][0], _cols(_POSE_LAYOUT, pb.BodyFields.POSITION)
 _SVEL, _SAVEL = _cols(_SET_LAYOUT, pb.BodyFields.VELOCITY), _SET_LAYOUT[pb.BodyFields.ANGULAR_VELOCITY][0]
 
 
@@ -140,12 +138,15 @@ class WorldBatch:
               block_angle: np.ndarray) -> None:
         """Set every robot's and block's pose (one C call a world), then re-read the state."""
         self.read()
-        pose = self.raw[..., :3].copy()  # angle, x, y of every body, native order
+        # every body's pose in native order (the static ones keep theirs), then the new ones
+        pose = np.empty((*self.raw.shape[:2], _POSE_LAYOUT.float_stride))
+        pose[..., _PANG] = self.raw[..., _ANG]
+        pose[..., _PPOS] = self.raw[..., _POS]
         r = self.n_robots
-        pose[self._bi, self.rows[:, :r], _ANGLE] = robot_angle
-        pose[self._bi, self.rows[:, :r], _XY] = robot_xy
-        pose[self._bi, self.rows[:, r:], _ANGLE] = block_angle
-        pose[self._bi, self.rows[:, r:], _XY] = block_xy
+        pose[self._bi, self.rows[:, :r], _PANG] = robot_angle
+        pose[self._bi, self.rows[:, :r], _PPOS] = robot_xy
+        pose[self._bi, self.rows[:, r:], _PANG] = block_angle
+        pose[self._bi, self.rows[:, r:], _PPOS] = block_xy
         for w, rec in zip(self.worlds, pose, strict=True):
             buf = pb.Buffer()
             mem = np.concatenate([rec.ravel(), [0.0]])
@@ -180,8 +181,8 @@ class WorldBatch:
         """Block records ``[B, K, 6]``."""
         return self._gather(self.n_robots, self.n_robots + self.n_blocks)
 
-    fields = {"pos": _cols(_GET_LAYOUT, pb.BodyFields.POSITION),
-              "angle": _GET_LAYOUT[pb.BodyFields.ANGLE][0],
+    fields = {"pos": _POS,
+              "angle": _ANG,
               "vel": _cols(_GET_LAYOUT, pb.BodyFields.VELOCITY),
               "angvel": _GET_LAYOUT[pb.BodyFields.ANGULAR_VELOCITY][0]}
     """Column of each quantity in a record returned by :meth:`robots` and :meth:`blocks`."""

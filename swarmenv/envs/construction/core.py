@@ -17,25 +17,12 @@ from swarmenv.morphologies import Morphology, get
 from swarmenv.sensing.sensors import Scene, SensorBank
 from swarmenv.sim.batch import WorldBatch
 from swarmenv.sim.drive import wheel_velocities
+from swarmenv.sim.seeding import reset_seeds
 from swarmenv.sim.world import World
 
-__all__ = ["ConstructionCore", "world_seeds"]
+__all__ = ["ConstructionCore"]
 
 FREE, ZONE = 1, 2
-
-
-def world_seeds(seed: int | Sequence[int] | None, n: int,
-                rng: np.random.Generator) -> list[int]:
-    """Per-world layout seeds: a list is used as is, an int is spread, None draws from ``rng``."""
-    if seed is None:
-        return [int(s) for s in rng.integers(0, 2**63 - 1, size=n)]
-    if isinstance(seed, (int, np.integer)):
-        return [int(s) for s in np.random.SeedSequence(int(seed)).generate_state(n, np.uint64)
-                .astype(np.int64) & (2**63 - 1)]
-    seeds = [int(s) for s in seed]
-    if len(seeds) != n:
-        raise ValueError(f"got {len(seeds)} seeds for {n} worlds; pass one seed per world")
-    return seeds
 
 
 class ConstructionCore:
@@ -80,11 +67,7 @@ class ConstructionCore:
                 raise ValueError(f"got {len(layouts)} layouts for {self.n_worlds} worlds")
             self.seeds = [None] * self.n_worlds
         else:
-            if seed is not None and not isinstance(seed, (int, np.integer)):
-                seed = list(seed)
-            elif seed is not None:
-                self._rng = np.random.default_rng(int(seed))
-            self.seeds = world_seeds(seed, self.n_worlds, self._rng)
+            self.seeds, self._rng = reset_seeds(seed, self.n_worlds, self._rng)
             layouts = [sample_layout(cfg, np.random.default_rng(s)) for s in self.seeds]
         controls = pymunk.Space()  # shared by the worlds: one bulk call drives every robot
         # pymunk objects sit in reference cycles (their C handles), so old worlds are freed by

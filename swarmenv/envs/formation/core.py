@@ -8,7 +8,6 @@ from collections.abc import Sequence
 import numpy as np
 import pymunk
 
-from swarmenv.envs.construction.core import world_seeds
 from swarmenv.envs.formation.config import FormationConfig
 from swarmenv.envs.formation.shapes import (
     CHAINS,
@@ -22,6 +21,7 @@ from swarmenv.envs.formation.shapes import (
 )
 from swarmenv.sensing.range_bearing import range_bearing
 from swarmenv.sim.batch import WorldBatch
+from swarmenv.sim.seeding import reset_seeds
 from swarmenv.sim.world import RobotSpec, World
 
 __all__ = ["FormationCore"]
@@ -67,11 +67,7 @@ class FormationCore:
     def reset(self, seed: int | Sequence[int] | None = None) -> np.ndarray:
         """New random starts; returns observations ``[B, R, obs_size]``."""
         cfg = self.config
-        if seed is not None and not isinstance(seed, (int, np.integer)):
-            seed = list(seed)
-        elif seed is not None:
-            self._rng = np.random.default_rng(int(seed))
-        self.seeds = world_seeds(seed, self.n_worlds, self._rng)
+        self.seeds, self._rng = reset_seeds(seed, self.n_worlds, self._rng)
         self.rngs = [np.random.default_rng(s) for s in self.seeds]
         centre = cfg.arena_side / 2
         starts = np.stack([self._start(rng) for rng in self.rngs]) + centre
