@@ -175,17 +175,43 @@ CHAIN_NAMES = ["chain-line", "chain-column", "chain-wedge", "chain-diamond"]
 
 
 # The bounds the closing note states: formed = nearest-neighbour error < 0.1 R and angular
-# error < 10° (lattices), or chain shape error < 0.1 R (chains), in at least 4 of 5 seeded
-# worlds, within 2000 steps (200 s) for 7 and 20 robots, and the error still below 0.15 at
-# the end; 100 robots: slow-marked tests.
+# error < 10° (lattices), or chain shape error < 0.1 R (chains), within 2000 steps (200 s)
+# for 7 and 20 robots, in all 5 seeded worlds for lattices and at least 4 of 5 for chains,
+# and the error still below 0.15 at the end; 100 robots: slow-marked tests.
 @pytest.mark.parametrize("name", LATTICES + CHAIN_NAMES)
 @pytest.mark.parametrize("robots", [7, 20])
 def test_reference_controllers_form_from_random_starts(name: str, robots: int):
     start, _, info = _runs(name, robots)
+    need = 5 if name in LATTICES else 4
     formed = info["formed_at"] >= 0
-    assert formed.sum() >= 4, info["formed_at"]
+    assert formed.sum() >= need, info["formed_at"]
     assert (start > 0.2).all()  # from far off
-    assert (info["error"] < 0.15).sum() >= 4, info["error"]  # and still close at the end
+    assert (info["error"] < 0.15).sum() >= need, info["error"]  # and still close at the end
+
+
+@pytest.mark.parametrize("patience", [0, None])
+def test_a_robot_hanging_at_a_diagonal_flips_its_spin_and_joins(patience):
+    """Robot 2 senses only robot 0, of its own spin, at the diagonal distance √2·R: without
+    spin flips that is an equilibrium; with them it turns odd and joins robot 0 at R."""
+    from swarmenv.envs.formation.controllers import Physicomimetics
+
+    env = swarmenv.batched_env("formation", robots=3, formation="square", lifetime=600)
+    env.reset(seed=0)
+    core = env.core
+    start = np.array([[[10.0, 10.0], [9.0, 10.0], [11.0, 11.0]]])
+    core.io.place(start, np.zeros((1, 3)), np.zeros((1, 0, 2)), np.zeros((1, 0)))
+    core._pull()
+    obs = core.observe()
+    ctrl = Physicomimetics(env.config, square=True, patience=patience)
+    for _ in range(600):
+        obs, *_, info = env.step(ctrl.act(obs))
+    if patience == 0:
+        assert ctrl.spin[0].tolist() == [0, 1, 0]
+        assert np.linalg.norm(core.pos[0, 2] - core.pos[0, 0]) == pytest.approx(math.sqrt(2), abs=0.05)
+        assert not info["formed"][0]
+    else:
+        assert ctrl.spin[0].tolist() == [0, 1, 1]
+        assert info["formed"][0], info  # nearest-neighbour error < 0.1, angles < 10°
 
 
 @pytest.mark.parametrize("name", LATTICES + CHAIN_NAMES)
