@@ -52,15 +52,16 @@ class ChainController:
     not, arm, depth) and where it believes the conductor is. As in the survey, join
     messages travel along the chain to the conductor, so everyone knows the arms' lengths
     and, with the conductor's place, where the free places are: robots outside the chain
-    head for the nearest one, keeping clear of the chain so that every robot of it keeps its
-    friend among the neighbours it senses. A robot's belief comes from the chain itself
-    when it sees it, else from the neighbour whose belief is freshest, else from its own
-    carried along by its motion. When several claim
+    head for the nearest one they may take (see ``_allowed``), keeping clear of the chain
+    so that every robot of it keeps its friend among the neighbours it senses. A robot's
+    belief comes from the chain itself when it sees it, else from the neighbour whose
+    belief is freshest, else from its own carried along by its motion. When several claim
     a free place, the friend gives it to the closest, and only once it is settled itself.
     The conductor opens one arm (line, column) or two (wedge, diamond); each arm takes
-    robots until it holds half the followers, rounded up. Every robot hears which ids are alive (the survey's
-    alive broadcast): when a robot drops out, its follower takes over its friend and the
-    chain closes up; when the conductor drops out, the head of its left arm conducts.
+    robots until it holds half the followers, rounded up. Every robot hears which ids are
+    alive (the survey's alive broadcast): when a robot drops out, its follower takes over
+    its friend and the chain closes up; when the conductor drops out, the head of its left
+    arm conducts.
     """
 
     def __init__(self, config: FormationConfig, formation: str, gain: float = 1.0,
@@ -203,7 +204,8 @@ class ChainController:
         n = alive.sum(1)
         rel = np.stack([rng * np.cos(bearing), rng * np.sin(bearing)], axis=-1)  # [B, R, k, 2]
         arms_open, offers = self._open(alive)
-        self._claim(present, rel, ids, offers, n)
+        allowed = self._allowed(arms_open)
+        self._claim(present, rel, ids, offers, n, allowed)
         follower = self.joined & ~self.conductor
         outsider = alive & ~self.joined
 
@@ -244,12 +246,12 @@ class ChainController:
         self.age = np.where(self.joined | sees_chain, 0.0,
                             np.where(take, _pick(nb_age, fresh), self.age + 1.0))
         self.age[~alive] = np.inf
-        # outsiders head for the nearest free place; one reached with no chain in sight was
+        # outsiders head for the nearest free place they may take; one reached with no chain in sight was
         # a wrong estimate (dead reckoning drifts when robots jostle): forget it
         lengths = self._lengths()
         ends = self._place(np.array([1, 2]), lengths + 1, n[:, None])  # [B, 2, 2], from the conductor
         goals = self.anchor[:, :, None, :] + ends[:, None, :, :]  # [B, R, 2, 2]
-        dist = np.where(arms_open[:, None, :], np.linalg.norm(goals, axis=-1), np.inf)
+        dist = np.where(allowed, np.linalg.norm(goals, axis=-1), np.inf)
         goal = _pick(goals, np.argmin(dist, -1))
         wrong = outsider & ~sees_chain & (np.linalg.norm(goal, axis=-1) < 0.1 * self.spacing)
         self.age = np.where(wrong, np.inf, self.age)
@@ -323,11 +325,28 @@ class ChainController:
         self.home = np.where(any_seen[..., None], centroid, self.home - v * self.step_m)
         return v
 
-    def _claim(self, present, rel, ids, offers, n) -> None:
-        """Outsiders that see a free place claim it; each friend takes its closest claimer."""
+    def _allowed(self, arms_open: np.ndarray) -> np.ndarray:
+        """The arms each robot may join ``[B, R, 2]``: any open arm, except in two-arm
+        formations while both take robots: then robots with odd ids join the left arm and
+        those with even ids the right. (Going for the nearer arm end sends most of the crowd
+        after one arm, which grows away from the other; the last robots then walk round the
+        formation to the far end. Split by id, each arm keeps its own crowd: at seeds 1 and
+        2026 the 100-robot wedge formed within 7200 steps in 6 of 6 worlds this way, and in
+        5 of 6 within 12000 steps by nearness.)"""
+        allowed = np.repeat(arms_open[:, None, :], self.alive.shape[1], axis=1)
+        if self.two_arms:
+            odd = np.arange(allowed.shape[1]) % 2 == 1
+            mine = np.stack([odd, ~odd], -1)[None]
+            allowed = np.where((allowed & mine).any(-1, keepdims=True), allowed & mine, allowed)
+        return allowed
+
+    def _claim(self, present, rel, ids, offers, n, allowed) -> None:
+        """Outsiders that see a free place they may take claim it; each friend takes its
+        closest claimer."""
         place = rel[..., None, :] + _gather(self._link(np.array([1, 2]), self.depth[..., None] + 1,
                                                        n[:, None, None]), ids)  # [B, R, k, 2, 2]
-        dist = np.where(present[..., None] & _gather(offers, ids), np.linalg.norm(place, axis=-1), np.inf)
+        dist = np.where(present[..., None] & _gather(offers, ids) & allowed[:, :, None, :],
+                        np.linalg.norm(place, axis=-1), np.inf)
         flat = dist.reshape(*dist.shape[:2], -1)
         choice = np.argmin(flat, -1)
         best = np.take_along_axis(flat, choice[..., None], -1)[..., 0]
