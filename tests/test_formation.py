@@ -214,12 +214,16 @@ def test_a_robot_hanging_at_a_diagonal_flips_its_spin_and_joins(patience):
         assert info["formed"][0], info  # nearest-neighbour error < 0.1, angles < 10°
 
 
+# 7 robots: the drop at step 800 of 1600; 20 robots: at step 1500 of 2500 (chains of 20
+# form in 700-1250 steps at seed 0).
 @pytest.mark.parametrize("name", LATTICES + CHAIN_NAMES)
-@pytest.mark.parametrize("who", [0, 3])  # the chain's conductor, or a robot of an arm
-def test_the_formation_survives_a_robot_dropping_out(name: str, who: int):
-    _, before, info = _runs(name, 7, steps=1600, drop=(800, who))
+@pytest.mark.parametrize(("robots", "who"), [(7, 0), (7, 3), (20, 0), (20, 10)])
+def test_the_formation_survives_a_robot_dropping_out(name: str, robots: int, who: int):
+    """``who`` 0 is the chain's conductor, the others robots of an arm."""
+    steps, drop = (1600, 800) if robots == 7 else (2500, 1500)
+    _, before, info = _runs(name, robots, steps=steps, drop=(drop, who))
     assert before["formed"].sum() >= 4, before["error"]  # formed before the drop ...
-    assert info["active"].tolist() == [6] * 5
+    assert info["active"].tolist() == [robots - 1] * 5
     assert info["formed"].sum() >= 4, info["error"]  # ... and again with one robot fewer
 
 
