@@ -176,17 +176,15 @@ CHAIN_NAMES = ["chain-line", "chain-column", "chain-wedge", "chain-diamond"]
 
 # The bounds the closing note states: formed = nearest-neighbour error < 0.1 R and angular
 # error < 10° (lattices), or chain shape error < 0.1 R (chains), within 2000 steps (200 s)
-# for 7 and 20 robots, in all 5 seeded worlds for lattices and at least 4 of 5 for chains,
-# and the error still below 0.15 at the end; 100 robots: slow-marked tests.
+# for 7 and 20 robots, in all 5 seeded worlds, and the error still below 0.15 at the end;
+# 100 robots: slow-marked tests.
 @pytest.mark.parametrize("name", LATTICES + CHAIN_NAMES)
 @pytest.mark.parametrize("robots", [7, 20])
 def test_reference_controllers_form_from_random_starts(name: str, robots: int):
     start, _, info = _runs(name, robots)
-    need = 5 if name in LATTICES else 4
-    formed = info["formed_at"] >= 0
-    assert formed.sum() >= need, info["formed_at"]
+    assert (info["formed_at"] >= 0).all(), info["formed_at"]
     assert (start > 0.2).all()  # from far off
-    assert (info["error"] < 0.15).sum() >= need, info["error"]  # and still close at the end
+    assert (info["error"] < 0.15).all(), info["error"]  # and still close at the end
 
 
 @pytest.mark.parametrize("patience", [0, None])
