@@ -9,7 +9,7 @@ import numpy as np
 import pymunk
 
 from swarmenv.envs.formation.config import FormationConfig
-from swarmenv.envs.formation.shapes import CHAINS, LATTICE_ANGLE, angle_error, chain_error, nn_error
+from swarmenv.envs.formation.shapes import CHAINS, LATTICE_ANGLE, angle_error, chain_error, nn_error, pairwise
 from swarmenv.sensing.range_bearing import range_bearing
 from swarmenv.sim.batch import WorldBatch
 from swarmenv.sim.seeding import reset_seeds
@@ -196,14 +196,15 @@ class FormationCore:
         """Per-world formation metrics (spec/formation.md); ``update`` books this step's
         'formed' state into ``formed_at`` and the in-formation share (once a step)."""
         cfg = self.config
-        out = {"nn_error": nn_error(self.pos, self.active, cfg.spacing)}
+        d = pairwise(self.pos, self.active)
+        out = {"nn_error": nn_error(self.pos, self.active, cfg.spacing, d=d)}
         if self.chain:
             out["chain_error"] = chain_error(self.pos, self.active, cfg.formation, cfg.spacing)
             out["error"] = out["chain_error"]
             out["formed"] = out["chain_error"] < cfg.formed_error
         else:
             out["angle_error"] = angle_error(self.pos, self.active, cfg.spacing,
-                                             LATTICE_ANGLE[cfg.formation])
+                                             LATTICE_ANGLE[cfg.formation], d=d)
             out["error"] = out["nn_error"]
             out["formed"] = (out["nn_error"] < cfg.formed_error) & (out["angle_error"] < cfg.formed_angle)
         if update:

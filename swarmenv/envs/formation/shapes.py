@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 __all__ = ["CHAINS", "LATTICE_ANGLE", "angle_error", "chain_error", "chain_layout", "chain_place",
-           "nn_error"]
+           "nn_error", "pairwise"]
 
 CHAINS = ("line", "column", "wedge", "diamond")
 LATTICE_ANGLE = {"triangle": 60.0, "square": 90.0}
@@ -55,37 +55,40 @@ def chain_layout(formation: str, n: int, spacing: float) -> tuple[np.ndarray, np
     return arm, chain_place(formation, arm, depth, n, spacing)
 
 
-def _pairwise(pos: np.ndarray, active: np.ndarray) -> np.ndarray:
-    d = np.linalg.norm(pos[:, :, None, :] - pos[:, None, :, :], axis=-1)
+def pairwise(pos: np.ndarray, active: np.ndarray) -> np.ndarray:
+    """Distances between active robots ``[B, R, R]``; inf to oneself and to inactive robots
+    (the metrics take it precomputed, so one step computes it once)."""
+    dx = pos[:, :, None, 0] - pos[:, None, :, 0]
+    dy = pos[:, :, None, 1] - pos[:, None, :, 1]
+    d = np.sqrt(dx * dx + dy * dy)
+    d = np.where(active[:, :, None] & active[:, None, :], d, np.inf)
     n = pos.shape[1]
     d[:, np.arange(n), np.arange(n)] = np.inf
-    d[~active] = np.inf
-    d[~active[:, None, :].repeat(n, axis=1)] = np.inf
     return d
 
 
-def nn_error(pos: np.ndarray, active: np.ndarray, spacing: float) -> np.ndarray:
+def nn_error(pos: np.ndarray, active: np.ndarray, spacing: float,
+             d: np.ndarray | None = None) -> np.ndarray:
     """Mean relative error of each active robot's nearest-neighbour distance against R ``[B]``."""
-    d = _pairwise(pos, active).min(axis=2)
+    d = (pairwise(pos, active) if d is None else d).min(axis=2)
     err = np.abs(d - spacing) / spacing
     err = np.where(active & np.isfinite(d), err, np.nan)
     return np.nan_to_num(np.nanmean(err, axis=1), nan=0.0) if err.size else np.zeros(len(pos))
 
 
 def angle_error(pos: np.ndarray, active: np.ndarray, spacing: float, base: float,
-                k: int = 8) -> np.ndarray:
+                k: int = 8, d: np.ndarray | None = None) -> np.ndarray:
     """Mean deviation (degrees) of the angles between a robot's close neighbours (within
     1.2·R, at most its ``k`` nearest) from multiples of ``base`` (60° triangular, 90° square)
     ``[B]``."""
-    d = _pairwise(pos, active)
+    d = pairwise(pos, active) if d is None else d
     k = min(k, pos.shape[1] - 1)
     if k < 2:
         return np.zeros(len(pos))
     near = np.argpartition(d, k - 1, axis=2)[:, :, :k]  # [B, i, k]
     dk = np.take_along_axis(d, near, axis=2)
     close = dk < 1.2 * spacing
-    other = np.take_along_axis(pos[:, None, :, :].repeat(pos.shape[1], 1),
-                               near[..., None].repeat(2, -1), axis=2)
+    other = pos[np.arange(len(pos))[:, None, None], near]  # [B, i, k, 2]
     diff = other - pos[:, :, None, :]
     bearing = np.degrees(np.arctan2(diff[..., 1], diff[..., 0]))  # [B, i, k]
     rel = bearing[..., :, None] - bearing[..., None, :]  # [B, i, k, k]
@@ -97,16 +100,16 @@ def angle_error(pos: np.ndarray, active: np.ndarray, spacing: float, base: float
                     0.0)
 
 
-def chain_error(pos: np.ndarray, active: np.ndarray, formation: str, spacing: float,
-                rounds: int = 6) -> np.ndarray:
+def chain_error(pos: np.ndarray, active: np.ndarray, formation: str, spacing: float) -> np.ndarray:
     """Shape error of chain formations ``[B]``: the mean distance of the active robots from
     the places of the canonical formation of as many robots (and, for wedges and diamonds,
-    its mirror image, with the longer arm on the right), over R.
+    its mirror image, with the longer arm on the right), over R, at the best match.
 
-    Roles are assigned during the run, so robots are matched to places by an optimal
-    assignment (least squares); translation and assignment are refined in turn from the
-    centroids. The result is never below the best match, so a small value means the shape
-    is there; when the shape is exact the centroid start finds it exactly.
+    Roles are assigned during the run, so robots are matched to places by the assignment
+    and translation with the least squared distances. Every robot gets a place, so the best
+    translation of any assignment is the one that aligns the centroids, and the squared
+    distance of an assignment of centred points is a constant minus the sum of the
+    matched dot products: one linear assignment on ``-p·s`` finds the joint optimum.
     """
     from scipy.optimize import linear_sum_assignment
 
@@ -115,20 +118,13 @@ def chain_error(pos: np.ndarray, active: np.ndarray, formation: str, spacing: fl
         p = pos[b, active[b]]
         if len(p) < 2:
             continue
+        p = p - p.mean(0)
         places = chain_layout(formation, len(p), spacing)[1]
         shapes = [places, places * [1.0, -1.0]] if formation in ("wedge", "diamond") else [places]
         best = np.inf
         for s in shapes:
-            shift = p.mean(0) - s.mean(0)
-            for _ in range(rounds):
-                d = p[:, None, :] - s[None, :, :] - shift
-                rows, cols = linear_sum_assignment(np.einsum("ijk,ijk->ij", d, d))
-                new = (p[rows] - s[cols]).mean(0)
-                done = np.allclose(new, shift, atol=1e-9)
-                shift = new
-                if done:
-                    break
-            err = np.linalg.norm(p[rows] - s[cols] - shift, axis=1).mean() / spacing
-            best = min(best, err)
+            s = s - s.mean(0)
+            rows, cols = linear_sum_assignment(-(p @ s.T))
+            best = min(best, np.linalg.norm(p[rows] - s[cols], axis=1).mean() / spacing)
         out[b] = best
     return out
