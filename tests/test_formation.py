@@ -10,7 +10,14 @@ from pettingzoo.test import parallel_api_test, render_test
 from pettingzoo.utils.conversions import parallel_to_aec
 
 import swarmenv
-from swarmenv.envs.formation.shapes import angle_error, chain_error, chain_layout, chain_place, nn_error
+from swarmenv.envs.formation.shapes import (
+    angle_error,
+    chain_error,
+    chain_layout,
+    chain_match,
+    chain_place,
+    nn_error,
+)
 
 
 @pytest.mark.parametrize("config", [
@@ -111,6 +118,9 @@ def test_chain_error_matches_the_shape_whoever_stands_where(formation: str):
     shifted = pos.copy()
     shifted[0, 4] += [0.3, 0.4]  # one robot 0.5 R off its place (the fit shares it out)
     assert 0.5 / 9 - 1e-9 <= chain_error(shifted, on, formation, 1.0)[0] <= 2 * 0.5 / 9 + 1e-9
+    mean, worst = chain_match(shifted, on, formation, 1.0)
+    assert worst[0] == pytest.approx(0.5 * 8 / 9)  # the fit moved the others 0.5/9 toward it
+    assert mean[0] == pytest.approx((0.5 * 8 / 9 + 8 * 0.5 / 9) / 9)
     assert chain_error(pos * 1.3, on, formation, 1.0)[0] > 0.1  # stretched is not the shape
     off = on.copy()
     off[0, 2] = False  # 8 robots left: only the 8-robot shape counts

@@ -62,6 +62,8 @@ class FormationConfig:
     """Formation error below which the formation counts as reached."""
     formed_angle: float = 10.0
     """Lattice angular error (degrees) below which a lattice counts as reached."""
+    formed_worst: float = 0.5
+    """Chains: every robot must also be within this many R of its matched place."""
 
     def __post_init__(self) -> None:
         if self.formation not in FORMATIONS:
@@ -71,7 +73,7 @@ class FormationConfig:
             if not isinstance(value, int) or value < 1:
                 raise ValueError(f"config field {name!r} must be a positive integer, got {value!r}")
         for name in ("spacing", "robot_radius", "robot_mass", "robot_force", "v_max", "dt",
-                     "start_density"):
+                     "start_density", "formed_error", "formed_angle", "formed_worst"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"config field {name!r} must be a positive number, got {value!r}")

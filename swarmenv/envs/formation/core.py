@@ -9,7 +9,7 @@ import numpy as np
 import pymunk
 
 from swarmenv.envs.formation.config import FormationConfig
-from swarmenv.envs.formation.shapes import CHAINS, LATTICE_ANGLE, angle_error, chain_error, nn_error, pairwise
+from swarmenv.envs.formation.shapes import CHAINS, LATTICE_ANGLE, angle_error, chain_match, nn_error, pairwise
 from swarmenv.sensing.range_bearing import range_bearing
 from swarmenv.sim.batch import WorldBatch
 from swarmenv.sim.seeding import reset_seeds
@@ -199,9 +199,11 @@ class FormationCore:
         d = pairwise(self.pos, self.active)
         out = {"nn_error": nn_error(self.pos, self.active, cfg.spacing, d=d)}
         if self.chain:
-            out["chain_error"] = chain_error(self.pos, self.active, cfg.formation, cfg.spacing)
+            out["chain_error"], out["worst_error"] = chain_match(self.pos, self.active,
+                                                                 cfg.formation, cfg.spacing)
             out["error"] = out["chain_error"]
-            out["formed"] = out["chain_error"] < cfg.formed_error
+            # the mean alone would count 100 robots formed with one still 10 R away
+            out["formed"] = (out["chain_error"] < cfg.formed_error) & (out["worst_error"] < cfg.formed_worst)
         else:
             out["angle_error"] = angle_error(self.pos, self.active, cfg.spacing,
                                              LATTICE_ANGLE[cfg.formation], d=d)

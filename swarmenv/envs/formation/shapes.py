@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
-__all__ = ["CHAINS", "LATTICE_ANGLE", "angle_error", "chain_error", "chain_layout", "chain_place",
-           "nn_error", "pairwise"]
+__all__ = ["CHAINS", "LATTICE_ANGLE", "angle_error", "chain_error", "chain_layout", "chain_match",
+           "chain_place", "nn_error", "pairwise"]
 
 CHAINS = ("line", "column", "wedge", "diamond")
 LATTICE_ANGLE = {"triangle": 60.0, "square": 90.0}
@@ -100,10 +100,12 @@ def angle_error(pos: np.ndarray, active: np.ndarray, spacing: float, base: float
                     0.0)
 
 
-def chain_error(pos: np.ndarray, active: np.ndarray, formation: str, spacing: float) -> np.ndarray:
-    """Shape error of chain formations ``[B]``: the mean distance of the active robots from
-    the places of the canonical formation of as many robots (and, for wedges and diamonds,
-    its mirror image, with the longer arm on the right), over R, at the best match.
+def chain_match(pos: np.ndarray, active: np.ndarray, formation: str,
+                spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """Shape error of chain formations, mean and worst ``([B], [B])``: the distances of the
+    active robots from the places of the canonical formation of as many robots (and, for
+    wedges and diamonds, its mirror image, with the longer arm on the right), over R, at
+    the best match; the worst is that of the farthest robot.
 
     Roles are assigned during the run, so robots are matched to places by the assignment
     and translation with the least squared distances. Every robot gets a place, so the best
@@ -113,7 +115,7 @@ def chain_error(pos: np.ndarray, active: np.ndarray, formation: str, spacing: fl
     """
     from scipy.optimize import linear_sum_assignment
 
-    out = np.zeros(len(pos))
+    mean, worst = np.zeros(len(pos)), np.zeros(len(pos))
     for b in range(len(pos)):
         p = pos[b, active[b]]
         if len(p) < 2:
@@ -121,10 +123,17 @@ def chain_error(pos: np.ndarray, active: np.ndarray, formation: str, spacing: fl
         p = p - p.mean(0)
         places = chain_layout(formation, len(p), spacing)[1]
         shapes = [places, places * [1.0, -1.0]] if formation in ("wedge", "diamond") else [places]
-        best = np.inf
+        best = None
         for s in shapes:
             s = s - s.mean(0)
             rows, cols = linear_sum_assignment(-(p @ s.T))
-            best = min(best, np.linalg.norm(p[rows] - s[cols], axis=1).mean() / spacing)
-        out[b] = best
-    return out
+            off = np.linalg.norm(p[rows] - s[cols], axis=1) / spacing
+            if best is None or off.mean() < best.mean():
+                best = off
+        mean[b], worst[b] = best.mean(), best.max()
+    return mean, worst
+
+
+def chain_error(pos: np.ndarray, active: np.ndarray, formation: str, spacing: float) -> np.ndarray:
+    """The mean of :func:`chain_match` ``[B]``: 0 for the exact shape, whoever stands where."""
+    return chain_match(pos, active, formation, spacing)[0]
