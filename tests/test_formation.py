@@ -197,6 +197,21 @@ def test_reference_controllers_form_from_random_starts(name: str, robots: int):
     assert (info["error"] < 0.15).all(), info["error"]  # and still close at the end
 
 
+@pytest.mark.parametrize("name", LATTICES + CHAIN_NAMES)
+def test_reference_controllers_form_with_noisy_sensing(name: str):
+    """5 % range noise and 0.05 rad bearing noise: 20 robots still form within 2000 steps."""
+    from swarmenv.envs.formation.controllers import formation_of, make_controller
+
+    env = swarmenv.batched_env("formation", n_worlds=5, robots=20, formation=formation_of(name),
+                               lifetime=2000, range_noise=0.05, bearing_noise=0.05)
+    obs = env.reset(seed=0)
+    ctrl = make_controller(name, env.config)
+    for _ in range(2000):
+        obs, *_, info = env.step(ctrl.act(obs))
+    assert (info["formed_at"] >= 0).all(), info["formed_at"]
+    assert (info["error"] < 0.15).all(), info["error"]
+
+
 @pytest.mark.parametrize("patience", [0, None])
 def test_a_robot_hanging_at_a_diagonal_flips_its_spin_and_joins(patience):
     """Robot 2 senses only robot 0, of its own spin, at the diagonal distance √2·R: without
