@@ -245,9 +245,9 @@ def test_the_formation_survives_a_robot_dropping_out(name: str, robots: int, who
     """``who`` 0 is the chain's conductor, the others robots of an arm."""
     steps, drop = (1600, 800) if robots == 7 else (2500, 1500)
     _, before, info = _runs(name, robots, steps=steps, drop=(drop, who))
-    assert before["formed"].sum() >= 4, before["error"]  # formed before the drop ...
+    assert before["formed"].all(), before["error"]  # formed before the drop ...
     assert info["active"].tolist() == [robots - 1] * 5
-    assert info["formed"].sum() >= 4, info["error"]  # ... and again with one robot fewer
+    assert info["formed"].all(), info["error"]  # ... and again with one robot fewer
 
 
 # 100 robots: the lattices within 4000 steps, the chains within 12000 (a chain grows one
