@@ -19,9 +19,11 @@ def bench(name: str, robots: int, n_worlds: int, steps: int, seed: int) -> dict:
     """Mean wall time per step of the batched env and of the controller, from random starts
     (the first steps, while the swarm is still gathering, which is the costly part for chains)."""
     env = swarmenv.batched_env("formation", n_worlds=n_worlds, robots=robots,
-                               formation=formation_of(name), lifetime=steps + 1)
+                               formation=formation_of(name), lifetime=steps + 4)
     obs = env.reset(seed=seed)
     controller = make_controller(name, env.config)
+    for _ in range(3):  # imports (scipy for the chain error) and first allocations
+        obs, *_ = env.step(controller.act(obs))
     env_s = act_s = 0.0
     for _ in range(steps):
         t0 = time.perf_counter()
