@@ -17,6 +17,15 @@ __all__ = ["ScriptController", "compile_program"]
 RED, GREEN, BLUE = 1, 2, 3
 
 
+def _lit(cam: np.ndarray, colour: int, first: bool = False) -> np.ndarray:
+    """Points ``[m, 2]`` in the robot's frame of the camera entries ``[k, 4]`` lit in
+    ``colour``, closest first (only the closest with ``first``)."""
+    hit = np.flatnonzero((cam[:, 0] > 0) & (cam[:, 3] == colour))
+    if first:
+        hit = hit[:1]
+    return np.array([[r * math.cos(b), r * math.sin(b)] for _, r, b, _ in cam[hit]]).reshape(-1, 2)
+
+
 def compile_program(program: Program) -> list[tuple]:
     """Flat code: ``("do", Command)``, ``("jump", pc)``, ``("unless", Condition, pc)`` (jump
     when the condition is false); labels resolve to the index of what follows them."""
@@ -279,12 +288,11 @@ class ScriptController:
         self._wheels(action, cfg.bot.cruise_speed, 0.0)
 
     def _green(self, o: np.ndarray):
-        """The closest green LED in view, as a point in the robot's frame, or None."""
+        """The closest green LED in view, as a point in the robot's frame, and the camera
+        entries; None if none is green."""
         cam = o[self._cam].reshape(-1, 4)
-        for present, rng, bearing, colour in cam:
-            if present > 0 and colour == GREEN:
-                return np.array([rng * math.cos(bearing), rng * math.sin(bearing)]), cam
-        return None
+        green = _lit(cam, GREEN, first=True)
+        return (green[0], cam) if len(green) else None
 
     def _approach(self, robot: _Robot, o: np.ndarray, rng, action: np.ndarray) -> None:
         """Go round to the front of the closest open slot and drive into it head-on, the
@@ -304,8 +312,7 @@ class ScriptController:
         bot = self.config.bot
         # the slot's outward direction: away from the middle of its two ring neighbours (red:
         # the slot's robot is in a structure; free robots crowding round are blue)
-        pts = np.array([[r * math.cos(b), r * math.sin(b)] for p, r, b, c in cam if p > 0 and c == RED]
-                       ).reshape(-1, 2)
+        pts = _lit(cam, RED)
         d = np.linalg.norm(pts - g, axis=1)
         ring = pts[(d > 0.02) & (d < 0.06)]
         if len(ring) >= 2:
@@ -325,8 +332,7 @@ class ScriptController:
             return
         if robot.count == 0 and to_stand > 0.02:
             # another free robot (blue) already nearer the slot: let it go first
-            blue = np.array([[r * math.cos(b), r * math.sin(b)] for p, r, b, c in cam if p > 0 and c == BLUE]
-                            ).reshape(-1, 2)
+            blue = _lit(cam, BLUE)
             if len(blue) and np.min(np.linalg.norm(blue - stand, axis=1)) + bot.radius < to_stand - 0.05:
                 self._wheels(action, 0.0, 0.0)
                 return
