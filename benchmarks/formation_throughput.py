@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
+
+from timing import time_control_loop
 
 import swarmenv
 from swarmenv.envs.formation.controllers import CONTROLLERS, formation_of, make_controller
@@ -24,16 +25,7 @@ def bench(name: str, robots: int, n_worlds: int, steps: int, seed: int) -> dict:
     controller = make_controller(name, env.config)
     for _ in range(3):  # imports (scipy for the chain error) and first allocations
         obs, *_ = env.step(controller.act(obs))
-    env_s = act_s = 0.0
-    for _ in range(steps):
-        t0 = time.perf_counter()
-        action = controller.act(obs)
-        t1 = time.perf_counter()
-        obs, *_ = env.step(action)
-        t2 = time.perf_counter()
-        act_s += t1 - t0
-        env_s += t2 - t1
-    env_s, act_s = env_s / steps, act_s / steps
+    env_s, act_s = time_control_loop(env, controller, obs, steps)
     return {"controller": name, "robots": robots, "worlds": n_worlds, "env_ms": env_s * 1e3,
             "controller_ms": act_s * 1e3,
             "robot_steps_per_s": n_worlds * robots / (env_s + act_s)}

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
+
+from timing import time_control_loop
 
 import swarmenv
 from swarmenv.swarmorph import load_script
@@ -27,18 +28,10 @@ def bench(script: str, robots: int, arena: float, n_worlds: int, seconds: float,
                                lifetime=steps)
     obs = env.reset(seed=seed)
     controller = ScriptController(env.config, scripts, seed=seed)
-    env_s = act_s = 0.0
-    for _ in range(steps):
-        t0 = time.perf_counter()
-        action = controller.act(obs)
-        t1 = time.perf_counter()
-        obs, *_ = env.step(action)
-        t2 = time.perf_counter()
-        act_s += t1 - t0
-        env_s += t2 - t1
+    env_s, act_s = time_control_loop(env, controller, obs, steps)
     return {"script": script, "robots": robots, "arena": arena, "worlds": n_worlds,
-            "env_ms": env_s / steps * 1e3, "interpreter_ms": act_s / steps * 1e3,
-            "robot_steps_per_s": n_worlds * robots * steps / (env_s + act_s)}
+            "env_ms": env_s * 1e3, "interpreter_ms": act_s * 1e3,
+            "robot_steps_per_s": n_worlds * robots / (env_s + act_s)}
 
 
 def main() -> None:

@@ -163,11 +163,14 @@ class SBots:
             out[self.gripping[i]] = i
         return out
 
+    def pairs(self) -> list[tuple[int, int]]:
+        """The connections as ``(gripping_robot, gripped_robot)``, by gripping robot."""
+        return [(int(i), int(self.gripping[i])) for i in np.flatnonzero(self.gripping >= 0)]
+
     def graph(self) -> list[list]:
         """The connections as ``[gripping_robot, gripped_robot, slot]`` (slot names of the
         spec; ``None`` for a grip that fills no slot)."""
-        return [[int(i), int(j), SLOTS[self.slot[i]] if self.slot[i] >= 0 else None]
-                for i, j in enumerate(self.gripping) if j >= 0]
+        return [[i, j, SLOTS[self.slot[i]] if self.slot[i] >= 0 else None] for i, j in self.pairs()]
 
     def entities(self) -> list[frozenset[int]]:
         """Connected robots, as sets (a robot alone is an entity of one)."""
@@ -179,9 +182,8 @@ class SBots:
                 x = parent[x]
             return x
 
-        for i, j in enumerate(self.gripping):
-            if j >= 0:
-                parent[root(i)] = root(int(j))
+        for i, j in self.pairs():
+            parent[root(i)] = root(j)
         groups: dict[int, set[int]] = {}
         for i in range(self.n):
             groups.setdefault(root(i), set()).add(i)

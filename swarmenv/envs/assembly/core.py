@@ -11,6 +11,7 @@ import pymunk
 
 from swarmenv.envs.assembly.config import AssemblyConfig
 from swarmenv.sensing.camera import camera
+from swarmenv.sensing.proximity import binned_proximity
 from swarmenv.sim.batch import WorldBatch
 from swarmenv.sim.drive import wheel_velocities
 from swarmenv.sim.messaging import Links
@@ -132,7 +133,7 @@ class AssemblyCore:
                 links.send(int(i), int(newest[i]), [int(to_child[b, i])])
             for i in np.nonzero((to_parent[b] >= 0) & (bots.gripping >= 0))[0]:
                 links.send(int(i), int(bots.gripping[i]), [int(to_parent[b, i])])
-            links.step(cfg.dt, [(i, int(j)) for i, j in enumerate(bots.gripping) if j >= 0])
+            links.step(cfg.dt, bots.pairs())
             for sender, receiver, symbol in links.drain():
                 channel = 0 if sender == bots.gripping[receiver] else 1
                 self.received[b, receiver, channel] = symbol + 1
@@ -155,7 +156,9 @@ class AssemblyCore:
         pts = self.pos[..., None, :] + 0.8 * r * np.stack([np.cos(ground_at), np.sin(ground_at)], -1)
         ground = (np.abs(pts - centre) <= cfg.patch / 2).all(-1)
         light = np.stack([np.cos(-self.angle), np.sin(-self.angle)], -1)  # the light is far off along +x
-        prox = self._proximity()
+        # the binned ring, not the exact cone sensor: the interpreter's thresholds are tuned
+        # to it, and swapping it changes the morphology success rates
+        prox = binned_proximity(self.pos, self.angle, r, cfg.proximity_range, cfg.arena)
         leds = np.stack([bots.leds for bots in self.bots])
         if cfg.camera_noise > 0:  # each world's noise from its own stream
             cam = np.concatenate([camera(self.pos[b:b + 1], self.angle[b:b + 1], leds[b:b + 1], r,
@@ -170,37 +173,13 @@ class AssemblyCore:
         return np.concatenate([np.asarray(p, dtype=np.float32).reshape(*self.pos.shape[:2], -1)
                                for p in parts], axis=-1)
 
-    def _proximity(self) -> np.ndarray:
-        """8 proximity sectors ``[B, R, 8]``: each robot's and wall's surface gap, binned by
-        the bearing of its centre (or its normal). A stand-in: the shared cone sensor
-        (``sensing.geometry.cone_query``) would be exact, but the interpreter's thresholds are
-        tuned to this reading, and swapping it changes the morphology success rates."""
-        cfg = self.config
-        r, reach = cfg.bot.radius, cfg.proximity_range
-        rel = self.pos[:, None, :, :] - self.pos[:, :, None, :]
-        gap = np.linalg.norm(rel, axis=-1) - 2 * r
-        n = self.n_robots
-        gap[:, np.arange(n), np.arange(n)] = np.inf
-        bearing = np.arctan2(rel[..., 1], rel[..., 0]) - self.angle[..., None]
-        walls = np.stack([cfg.arena - self.pos[..., 0], cfg.arena - self.pos[..., 1],
-                          self.pos[..., 0], self.pos[..., 1]], -1) - r  # +x, +y, −x, −y
-        wall_bearing = np.array([0.0, np.pi / 2, np.pi, -np.pi / 2]) - self.angle[..., None]
-        gaps = np.concatenate([gap, walls], -1)
-        bearings = np.concatenate([bearing, wall_bearing], -1)
-        sector = np.mod(np.rint(bearings / (np.pi / 4)), 8).astype(np.int64)
-        value = np.clip(1.0 - gaps / reach, 0.0, 1.0)
-        out = np.zeros((*self.pos.shape[:2], 8))
-        for s in range(8):
-            out[..., s] = np.where(sector == s, value, 0.0).max(-1)
-        return out
-
     def graph(self, world: int = 0) -> list[list]:
         """World ``world``'s connections as ``[gripping_robot, gripped_robot, slot]``."""
         return self.bots[world].graph()
 
     def infos(self) -> dict[str, np.ndarray]:
         """Per-world counts: connections, entities of two or more, connections broken."""
-        return {"connections": np.array([len(b.graph()) for b in self.bots]),
+        return {"connections": np.array([int((b.gripping >= 0).sum()) for b in self.bots]),
                 "entities": np.array([sum(len(e) > 1 for e in b.entities()) for b in self.bots]),
                 "broken": np.array([b.broken for b in self.bots]),
                 "step": np.full(self.n_worlds, self.t)}
