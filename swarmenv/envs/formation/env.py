@@ -27,11 +27,11 @@ A robot that drops out terminates (and leaves ``agents``); all truncate after ``
 ``nn_error`` (mean |nearest-neighbour distance − R| / R), ``angle_error`` (lattices,
 degrees from multiples of 60° or 90°) or ``chain_error`` (chains: mean distance of the
 robots from the places of the formation of as many robots, best matched, over R; roles are
-not fixed) and ``worst_error`` (chains: the farthest robot's), ``error``, ``formed`` (lattices:
-``nn_error`` < ``formed_error`` and ``angle_error`` < ``formed_angle``; chains: ``chain_error``
-< ``formed_error`` and ``worst_error`` < ``formed_worst``), ``formed_at``, ``in_formation`` (share of steps in
-formation since first formed), ``distance`` (mean path length: the energy proxy),
-``active``, ``step``.
+not fixed) and ``worst_error`` (chains: the farthest robot's), ``error``, ``formed``
+(lattices: ``nn_error`` < ``formed_error`` and ``angle_error`` < ``formed_angle``; chains:
+``chain_error`` < ``formed_error`` and ``worst_error`` < ``formed_worst``), ``formed_at``,
+``in_formation`` (share of steps in formation since first formed), ``distance`` (mean path
+length: the energy proxy), ``active``, ``step``.
 
 ## Arguments
 ``swarmenv.parallel_env("formation", robots=N, formation="triangle", render_mode=None,
