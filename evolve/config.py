@@ -23,7 +23,7 @@ class ConfigError(ValueError):
 
 @dataclass(frozen=True)
 class EvolveConfig:
-    """One HyperNEAT experiment (spec/hyperneat.md); the defaults are the paper's."""
+    """One HyperNEAT experiment (docs/hyperneat.md); the defaults are the paper's."""
 
     task: str = "level3"
     """Construction preset: level1, level2, level3 or watson."""

@@ -1,1 +1,1 @@
-"""s-bot self-assembly arenas (spec/self-assembly.md)."""
+"""s-bot self-assembly arenas (docs/self-assembly.md)."""

@@ -1,4 +1,4 @@
-"""Self-assembly arena parameters (spec/self-assembly.md): one frozen dataclass."""
+"""Self-assembly arena parameters (docs/self-assembly.md): one frozen dataclass."""
 
 from __future__ import annotations
 

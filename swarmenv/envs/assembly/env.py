@@ -1,7 +1,7 @@
 """s-bot self-assembly as a PettingZoo parallel env and as a batched env (one core, two faces).
 
 ## Description
-Simulated s-bots (``shared/spec/self-assembly.md``) in a walled 2 m arena with a
+Simulated s-bots (``docs/self-assembly.md``) in a walled 2 m arena with a
 10 cm × 10 cm dark seeding patch at its centre, which they start facing. They connect by
 closing their grippers on each other's rings, light their 8 LED sectors to open connection
 slots, see lit sectors within 0.5 m, and send 5-bit symbols to the robots they are
