@@ -16,7 +16,7 @@ __all__ = ["PRESETS", "ConstructionConfig", "make_config"]
 
 @dataclass(frozen=True)
 class ConstructionConfig:
-    """Every number of the construction task (spec/construction.md); presets are instances."""
+    """Every number of the construction task (docs/construction.md); presets are instances."""
 
     width: float = 20.0
     """Arena width in metres."""
@@ -41,7 +41,7 @@ class ConstructionConfig:
     wheel_base: float = 0.225
     """Distance between the wheels in metres."""
     robot_force: float = 5.0
-    """Largest force a robot can push with (N), F_robot of the spec."""
+    """Largest force a robot can push with (N), F_robot in docs/construction.md."""
     robot_area: tuple[float, float, float, float] | None = None
     """Start area (x0, y0, x1, y1) for robots; None means the whole arena."""
     n_a: int = 5

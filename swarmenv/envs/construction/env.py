@@ -3,7 +3,7 @@
 ## Description
 A team of differential-drive robots in a walled, top-down arena pushes square blocks
 together into at most three *construction zones* (Putter & Nitschke; Watson & Nitschke;
-``shared/spec/construction.md``). Blocks of type A, B and C need 1, 2 and 3 robots: their
+``docs/construction.md``). Blocks of type A, B and C need 1, 2 and 3 robots: their
 ground friction is ``(k − 0.5)·F_robot``, so fewer robots cannot move them. Robots attach to
 the side of a free block they touch; a free block that comes within 0.35 m of another
 block while pushed by the robots it needs *connects*: it snaps flush to that block's side
@@ -23,7 +23,7 @@ still. Values outside [0, 1] are clipped; NaN or infinite values raise ``ValueEr
 ## Observation space
 Per agent ``Box(0, 1, (n_sensors,), float32)``, one entry per sensor of the morphology, in
 the morphology's order (``env.morphology.labels``). Each sensor is a cone reading the
-closest object (see the spec's sensor table): proximity, ultrasonic, colour proximity,
+closest object (see the sensor table in docs/construction.md): proximity, ultrasonic, colour proximity,
 colour ranged (a code: A 0.2, B 0.4, C 0.6, robot 0.8, wall 1.0), low-res camera,
 construction zone and sector block detectors. 0 means nothing seen; disabled sensors
 (morphology 5's flags, damage) always read 0.
