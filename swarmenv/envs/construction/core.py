@@ -26,7 +26,7 @@ FREE, ZONE = 1, 2
 
 
 class ConstructionCore:
-    """Collective construction in ``n_worlds`` worlds at once (spec/construction.md).
+    """Collective construction in ``n_worlds`` worlds at once (docs/construction.md).
 
     State lives in numpy arrays over worlds, robots and blocks; pymunk does the physics,
     read and driven through :class:`swarmenv.sim.batch.WorldBatch`. Block attachment,
@@ -373,7 +373,7 @@ class ConstructionCore:
         return self._in_zone.copy()
 
     def fitness(self) -> np.ndarray:
-        """Team fitness of each world ``[B]`` (the spec's construction or Watson formula)."""
+        """Team fitness of each world ``[B]`` (the construction or Watson formula, docs/construction.md)."""
         if self.config.fitness == "watson":
             found = np.minimum(self.touched.sum(axis=1), self.block_need).sum(axis=1)
             connected = self.ever_full.sum(axis=1)
