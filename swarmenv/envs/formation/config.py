@@ -1,4 +1,4 @@
-"""Formation-control task parameters (spec/formation.md): one frozen dataclass."""
+"""Formation-control task parameters (docs/formations.md): one frozen dataclass."""
 
 from __future__ import annotations
 

@@ -32,7 +32,7 @@ def _connected(points: np.ndarray, radius: float) -> bool:
 
 
 class FormationCore:
-    """Formation control in ``n_worlds`` worlds (spec/formation.md).
+    """Formation control in ``n_worlds`` worlds (docs/formations.md).
 
     Observations per robot: its own id (−1 in the rows of robots that dropped out), then for
     the ``max_neighbours`` closest neighbours within the sensing radius (present, range,
@@ -193,7 +193,7 @@ class FormationCore:
         return obs
 
     def metrics(self, update: bool = False) -> dict[str, np.ndarray]:
-        """Per-world formation metrics (spec/formation.md); ``update`` books this step's
+        """Per-world formation metrics (docs/formations.md); ``update`` books this step's
         'formed' state into ``formed_at`` and the in-formation share (once a step)."""
         cfg = self.config
         d = pairwise(self.pos, self.active)

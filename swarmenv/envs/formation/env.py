@@ -2,7 +2,7 @@
 
 ## Description
 Holonomic disc robots (radius 0.1 m) in an open or walled plane, optionally with round
-obstacles and a goal, hold a formation (``shared/spec/formation.md``; Navarro's survey):
+obstacles and a goal, hold a formation (``docs/formations.md``; Navarro's survey):
 physicomimetic triangular or square lattices, or chain formations (line, column, wedge,
 diamond). Robots may drop out mid-episode (``dropouts`` in the config, or ``remove``).
 

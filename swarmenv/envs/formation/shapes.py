@@ -1,4 +1,4 @@
-"""Formation shapes and their quality metrics (spec/formation.md), as array maths over worlds."""
+"""Formation shapes and their quality metrics (docs/formations.md), as array maths over worlds."""
 
 from __future__ import annotations
 
