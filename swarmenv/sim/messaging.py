@@ -9,7 +9,7 @@ __all__ = ["Links"]
 
 
 class Links:
-    """Directed message queues between robots that are connected (spec/self-assembly.md).
+    """Directed message queues between robots that are connected (docs/self-assembly.md).
 
     A robot sends symbols (ints 0..31, 5 bits each) to a robot it is connected to; the bits
     go over the LED channel at ``bandwidth`` bits/s (the measured 0.8 by default, ``None``

@@ -24,7 +24,7 @@ LED_RGB = ((60, 60, 60), (230, 40, 40), (40, 200, 60), (50, 90, 235))
 
 @dataclass(frozen=True)
 class SBotSpec:
-    """Physical parameters of a simulated s-bot (spec/self-assembly.md)."""
+    """Physical parameters of a simulated s-bot (docs/self-assembly.md)."""
 
     radius: float = 0.058
     """Radius of the body and turret ring in metres (the s-bot is 116 mm across)."""
@@ -168,8 +168,8 @@ class SBots:
         return [(int(i), int(self.gripping[i])) for i in np.flatnonzero(self.gripping >= 0)]
 
     def graph(self) -> list[list]:
-        """The connections as ``[gripping_robot, gripped_robot, slot]`` (slot names of the
-        spec; ``None`` for a grip that fills no slot)."""
+        """The connections as ``[gripping_robot, gripped_robot, slot]`` (slot names of
+        ``SLOTS``; ``None`` for a grip that fills no slot)."""
         return [[i, j, SLOTS[self.slot[i]] if self.slot[i] >= 0 else None] for i, j in self.pairs()]
 
     def entities(self) -> list[frozenset[int]]:
