@@ -1,4 +1,4 @@
-"""The morphology-5 genome: a CPPN plus one on/off flag per sensor, co-evolved (spec/hyperneat.md)."""
+"""The morphology-5 genome: a CPPN plus one on/off flag per sensor, co-evolved (docs/hyperneat.md)."""
 
 from __future__ import annotations
 

@@ -42,7 +42,7 @@ class SubstrateWeights:
 
 
 class Substrate:
-    """Node layout of one morphology (spec/hyperneat.md) and the CPPN queries for its links.
+    """Node layout of one morphology (docs/hyperneat.md) and the CPPN queries for its links.
 
     Inputs sit at z = −1 on their type's ring at their bearing, the hidden layer repeats them
     at z = 0, the wheels are at (0, ±0.5, +1). Positions depend on sensor type and bearing

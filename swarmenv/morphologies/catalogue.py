@@ -35,7 +35,7 @@ _M3 = (
     Sensor("construction", 0),
 )
 
-# Morphology 5 starts with these of morphology 1's sensors on (spec/construction.md).
+# Morphology 5 starts with these of morphology 1's sensors on (docs/construction.md).
 M5_START = ("proximity@40", "proximity@-40", "ultrasonic@90", "ultrasonic@-90",
             "colour_ranged@15", "camera@-15", "construction@0")
 M5_ALWAYS_ON = "construction@0"

@@ -23,7 +23,7 @@ class SensorType:
     fov: float
     """Default opening angle of the cone in radians."""
     ring: float
-    """Radius of this type's ring on the substrate (spec/hyperneat.md)."""
+    """Radius of this type's ring on the substrate (docs/hyperneat.md)."""
     sees: int
     """Bitmask of the object classes the cone can detect."""
     description: str = ""

@@ -93,7 +93,7 @@ VALUE_FUNCTIONS = {
     "construction": construction,
     "sector": detector,
 }
-"""The value function of each sensor type (spec/construction.md, table of sensors)."""
+"""The value function of each sensor type (docs/construction.md, table of sensors)."""
 _CODE = {name: i for i, name in enumerate(VALUE_FUNCTIONS)}
 
 
