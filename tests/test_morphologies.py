@@ -1,7 +1,7 @@
 """The morphology catalogue, lookup, derived morphologies and substrate positions.
 
-Reference: spec/construction.md (Sensors, Morphologies) and spec/hyperneat.md (the substrate).
-The expected values below are written out from the spec, not read back from the library.
+Reference: docs/construction.md (Sensors, Morphologies) and docs/hyperneat.md (the substrate).
+The expected values below are written out from those pages, not read back from the library.
 """
 
 from __future__ import annotations
@@ -15,17 +15,17 @@ import pytest
 
 from swarmenv.morphologies import CATALOGUE, Morphology, Sensor, get, names, sectors
 
-# spec/construction.md, Sensors: default range (m) and opening (rad) per type.
+# docs/construction.md, Sensors: default range (m) and opening (rad) per type.
 SPEC_RANGE = {"proximity": 1.0, "ultrasonic": 4.0, "colour_proximity": 3.0, "colour_ranged": 3.0,
               "camera": 3.0, "construction": 3.0}
 SPEC_FOV = {"proximity": 0.2, "ultrasonic": 1.2, "colour_proximity": 3.0, "colour_ranged": 1.5,
             "camera": 1.5, "construction": 2 * math.pi}
-# spec/hyperneat.md: one substrate ring per type.
+# docs/hyperneat.md: one substrate ring per type.
 SPEC_RING = {"proximity": 1.0, "ultrasonic": 0.9, "colour_ranged": 0.8, "camera": 0.7,
              "colour_proximity": 0.6, "construction": 0.5, "sector": 1.0}
 CONSTRUCTION_TYPES = tuple(SPEC_RANGE)
 
-# spec/construction.md, Morphologies: (type, bearing in degrees) per paper ID.
+# docs/construction.md, Morphologies: (type, bearing in degrees) per paper ID.
 _M3 = [("colour_proximity", 0), ("colour_ranged", 0), ("camera", 0), ("construction", 0)]
 SPEC_MORPHOLOGIES = {
     1: [("proximity", 40), ("proximity", -40), ("proximity", 140), ("proximity", -140),

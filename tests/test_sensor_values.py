@@ -1,4 +1,4 @@
-"""Sensor values per type (spec/construction.md, Sensors), read through SensorBank on built scenes.
+"""Sensor values per type (docs/construction.md, Sensors), read through SensorBank on built scenes.
 
 Every scene is one 20 m × 20 m world with robot 0 at its centre, so walls are ~10 m away (beyond
 every default range) unless a test moves the robot next to one. Objects are placed so that `d`,
