@@ -20,7 +20,7 @@ PAGES = ("construction.md", "hyperneat.md", "self-assembly.md", "formations.md")
 # Built from pieces so that this file does not match itself.
 _SPEC = "spec" + "/"
 OUTSIDE = re.compile(r"(?<![A-Za-z0-9_])(?:\.\./)*(?:shared/)?" + re.escape(_SPEC) + r"|\.\./shared/")
-"""A path into the out-of-repo specification: ``spec/…``, ``shared/spec/…``, ``../shared/…``."""
+"""A path into the out-of-repo specification: the spec folder, alone or under shared, or ../shared."""
 DOCS_REF = re.compile(r"(?<![\w/.-])docs/([\w.-]+\.md)(#[\w-]+)?")
 """A reference to a docs page from anywhere in the repository, with an optional anchor."""
 MD_LINK = re.compile(r"\]\(([^)\s]+)\)")
