@@ -86,6 +86,7 @@ def bench(task: str = "level3", morphology: str = "1", population: int = 150, li
         "fast_one_process_seconds": one_s,
         "fast_one_process_robot_steps_per_s": fast_robot_steps / one_s,
         "naive_lifetimes_timed": naive_genomes,
+        "naive_robot_steps": naive_robot_steps,
         "naive_robot_steps_per_s": naive_rate,
         "naive_generation_seconds_estimate": fast_robot_steps / naive_rate,
     }

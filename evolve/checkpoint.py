@@ -22,7 +22,7 @@ from evolve.results import atomic_write
 
 __all__ = ["latest", "restore", "save"]
 
-_FORMAT = 1
+_FORMAT = 2  # 2: the champion selector (held-out layouts) joined the state
 
 
 def _peek(counter: itertools.count | None) -> tuple[int | None, itertools.count | None]:

@@ -23,14 +23,25 @@ def _run_parser() -> argparse.ArgumentParser:
                    "extends the run")
     p.add_argument("--population", type=int, default=150)
     p.add_argument("--lifetimes", type=int, default=5, help="lifetimes per genome a generation")
-    p.add_argument("--steps", type=int, default=1000, help="steps per lifetime")
-    p.add_argument("--robots", type=int, default=15)
+    p.add_argument("--steps", type=int, default=None,
+                   help="steps per lifetime (default: the task's, 1000; watson 120)")
+    p.add_argument("--robots", type=int, default=None,
+                   help="robots per team (default: the task's, 15; watson 30)")
+    p.add_argument("--layouts", default="new", choices=["new", "fixed"],
+                   help="new layouts every generation (default), or the same ones all run as "
+                        "in the papers")
+    p.add_argument("--validation-lifetimes", type=int, default=10, metavar="N",
+                   help="held-out layouts the champion is chosen on (0: best training fitness)")
+    p.add_argument("--validation-top", type=int, default=5, metavar="K",
+                   help="best genomes of each generation scored on the held-out layouts")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=0, help="worker processes (0: all cores)")
     p.add_argument("--backend", default="processes", choices=["processes", "ray"])
     p.add_argument("--run-dir", default=None, help="default runs/<task>-m<M>-s<seed>-<time>")
     p.add_argument("--resume", default=None, metavar="DIR", help="carry on a killed run")
-    p.add_argument("--neat-config", default=None, metavar="FILE")
+    p.add_argument("--neat-config", default=None, metavar="FILE",
+                   help="a neat config file, or a shipped one by name: default (heritable "
+                        "mutations) or paper (Putter & Nitschke's rates)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
@@ -48,6 +59,9 @@ def _cmd_run(argv: list[str]) -> int:
                               generations=100 if args.generations is None else args.generations,
                               population=args.population,
                               lifetimes=args.lifetimes, steps=args.steps, robots=args.robots,
+                              layouts=args.layouts,
+                              validation_lifetimes=args.validation_lifetimes,
+                              validation_top=args.validation_top,
                               seed=args.seed, workers=args.workers, backend=args.backend,
                               neat_config=args.neat_config)
         from hyperneat.neat_config import load
@@ -64,6 +78,7 @@ def _cmd_run(argv: list[str]) -> int:
 
 def _cmd_reevaluate(argv: list[str]) -> int:
     from evolve.reevaluate import reevaluate, summary
+    from swarmenv.controllers import BASELINES
 
     p = argparse.ArgumentParser(prog="python -m evolve reevaluate",
                                 description="Run a champion on other morphologies.")
@@ -72,21 +87,34 @@ def _cmd_reevaluate(argv: list[str]) -> int:
     p.add_argument("--lifetimes", type=int, default=20)
     p.add_argument("--steps", type=int, default=None, help="default: the run's steps")
     p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--baselines", default=",".join(BASELINES),
+                   help="baselines to run beside the champion on the same layouts ('' for none)")
     args = p.parse_args(argv)
+    baselines = [b.strip() for b in args.baselines.split(",") if b.strip()]
+    unknown = sorted(set(baselines) - set(BASELINES))
+    if unknown:
+        raise ConfigError(f"unknown baseline(s) {', '.join(unknown)}; valid: {', '.join(BASELINES)}")
     table = reevaluate(args.run_dir, [m.strip() for m in args.morphologies.split(",") if m.strip()],
-                       args.lifetimes, args.steps, args.workers)
+                       args.lifetimes, args.steps, args.workers, baselines=baselines)
     from evolve.loop import load_run
 
     own = load_run(args.run_dir).config.morphology
     info = summary(table, own)
-    print(f"{'morphology':<16} {'mean':>8} {'std':>8}")
+    bases = list(info["baselines"])
+    print(f"{'morphology':<16} {'champion':>8} {'std':>8}" + "".join(f" {b:>8}" for b in bases))
     for m, mean in info["mean"].items():
         mark = "  (evolved on)" if m == own else ""
-        print(f"{m:<16} {mean:>8.4f} {info['std'][m]:>8.4f}{mark}")
+        row = "".join(f" {info['baselines'][b].get(m, float('nan')):>8.4f}" for b in bases)
+        print(f"{m:<16} {mean:>8.4f} {info['std'][m]:>8.4f}{row}{mark}")
+    if info.get("welch_vs_reactive"):
+        w = info["welch_vs_reactive"]
+        print(f"champion vs reactive on morphology {own}: t = {w['t']:.3f}, p = {w['p']:.4g}; "
+              f"learned: {info['learned']}")
     if "welch_own_vs_others" in info:
         w = info["welch_own_vs_others"]
-        print(f"Welch t-test, own vs others: t = {w['t']:.3f}, p = {w['p']:.4g}; "
-              f"morphologically robust: {info['morphologically_robust']}")
+        print(f"Welch t-test, own vs others: t = {w['t']:.3f}, p = {w['p']:.4g}")
+    if "verdict" in info:
+        print(f"verdict: {info['verdict']}")
     print(f"wrote {Path(args.run_dir) / 'reevaluation.csv'}, reevaluation.png, reevaluation.json")
     return 0
 

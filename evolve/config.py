@@ -9,12 +9,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hyperneat.neat_config import PRESETS as neat_presets
 from swarmenv import morphologies
+from swarmenv.envs.construction.config import PRESETS
 
-__all__ = ["TASKS", "ConfigError", "EvolveConfig"]
+__all__ = ["LAYOUTS", "TASKS", "ConfigError", "EvolveConfig"]
 
 TASKS = ("level1", "level2", "level3", "watson")
 """Construction presets a run can evolve on."""
+
+LAYOUTS = ("new", "fixed")
+"""How training layouts are drawn: new every generation, or fixed for the whole run."""
 
 
 class ConfigError(ValueError):
@@ -35,10 +40,16 @@ class EvolveConfig:
     """Genomes per generation (overrides the neat config's pop_size)."""
     lifetimes: int = 5
     """Lifetimes (random layouts, shared by all genomes of a generation) per genome."""
-    steps: int = 1000
-    """Steps per lifetime."""
-    robots: int = 15
-    """Robots per team."""
+    steps: int | None = None
+    """Steps per lifetime; None takes the task preset's lifetime (1000 for the levels, 120 watson)."""
+    robots: int | None = None
+    """Robots per team; None takes the task preset's (15 for the levels, 30 watson)."""
+    layouts: str = "new"
+    """'new': new random layouts every generation; 'fixed': the same ones all run (the papers')."""
+    validation_lifetimes: int = 10
+    """Held-out layouts the champion is chosen on; 0 takes the best training fitness instead."""
+    validation_top: int = 5
+    """Best genomes of each generation (by training fitness) scored on the held-out layouts."""
     seed: int = 0
     """Seed of everything random in the run."""
     workers: int = 0
@@ -46,7 +57,7 @@ class EvolveConfig:
     backend: str = "processes"
     """'processes' (local worker processes) or 'ray' (a Ray cluster, `pip install .[ray]`)."""
     neat_config: str | None = None
-    """A neat-python config file; None takes the shipped one."""
+    """A neat-python config file, or a shipped preset ('default', 'paper'); None is 'default'."""
     threshold: float = 0.2
     """CPPN expression threshold: links with |w| below it are absent."""
     max_weight: float = 5.0
@@ -56,6 +67,11 @@ class EvolveConfig:
         object.__setattr__(self, "morphology", str(self.morphology))
         if self.task not in TASKS:
             raise ConfigError(f"unknown task {self.task!r}; valid: {', '.join(TASKS)}")
+        preset = PRESETS[self.task]
+        if self.steps is None:
+            object.__setattr__(self, "steps", preset.lifetime)
+        if self.robots is None:
+            object.__setattr__(self, "robots", preset.n_robots)
         try:
             morphologies.get(self.morphology)
         except (ValueError, TypeError) as exc:
@@ -64,13 +80,22 @@ class EvolveConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise ConfigError(f"{name} must be a positive integer, got {value!r}")
+        if self.layouts not in LAYOUTS:
+            raise ConfigError(f"unknown layouts {self.layouts!r}; valid: {', '.join(LAYOUTS)}")
+        for name in ("validation_lifetimes", "validation_top"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+                raise ConfigError(f"{name} must be an integer >= 0, got {value!r}")
+        if self.validation_lifetimes and not self.validation_top:
+            raise ConfigError("validation_top must be at least 1 when validation_lifetimes > 0")
         if not isinstance(self.workers, int) or self.workers < 0:
             raise ConfigError(f"workers must be an integer >= 0, got {self.workers!r}")
         if self.population < 2:
             raise ConfigError("population must hold at least 2 genomes")
         if self.backend not in ("processes", "ray"):
             raise ConfigError(f"unknown backend {self.backend!r}; valid: processes, ray")
-        if self.neat_config is not None and not Path(self.neat_config).is_file():
+        if self.neat_config is not None and self.neat_config not in neat_presets \
+                and not Path(self.neat_config).is_file():
             raise ConfigError(f"neat config {self.neat_config} does not exist")
 
     @property

@@ -98,7 +98,29 @@ def _spawn_safe() -> bool:
     return False
 
 
+def _exit_with_parent() -> None:
+    """End this worker as soon as the process that spawned it is gone.
+
+    A parent killed with SIGKILL (``kill -9``, the OOM killer) runs no clean-up, and an idle
+    worker would wait on its task queue forever; the parent's sentinel becomes ready when it
+    dies, whatever killed it.
+    """
+    import threading
+    from multiprocessing.connection import wait
+
+    parent = mp.parent_process()
+    if parent is None:
+        return
+
+    def watch() -> None:
+        wait([parent.sentinel])
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
 def _worker_init() -> None:
+    _exit_with_parent()
     # one process per core: keep each one single-threaded
     import numba
     import torch

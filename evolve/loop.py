@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import pickle
 import time
@@ -15,12 +14,14 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from evolve import checkpoint
+from evolve.champion import ChampionSelector
 from evolve.config import ConfigError, EvolveConfig
 from evolve.evaluation import Evaluator, generation_seeds
 from evolve.results import atomic_write, plot_fitness, read_stats, write_champion, write_stats
-from hyperneat.neat_config import NeatConfigError, default_path, load
+from hyperneat.neat_config import PRESETS as neat_presets
+from hyperneat.neat_config import NeatConfigError, load, preset_path
 
-__all__ = ["Run", "RunDirError", "default_run_dir", "load_run", "run"]
+__all__ = ["Run", "RunDirError", "default_run_dir", "load_run", "run", "training_seeds"]
 
 
 class RunDirError(ValueError):
@@ -98,13 +99,15 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
         if (path / "config.toml").exists():
             raise RunDirError(f"{path} already holds a run; resume it with --resume {path}")
         source = Path(config.neat_config) if config.neat_config else None
+        if config.neat_config in (None, *neat_presets):
+            source = preset_path(config.neat_config or "default", config.coadaptive)
         try:
             neat_config = load(source, coadaptive=config.coadaptive)
         except NeatConfigError as exc:
             raise ConfigError(str(exc)) from exc
         path.mkdir(parents=True, exist_ok=True)
         neat_path = path / "neat.ini"
-        atomic_write(neat_path, Path(source or default_path(config.coadaptive)).read_text())
+        atomic_write(neat_path, source.read_text())
         atomic_write(path / "config.toml", config.to_toml())
     neat_config = _neat_config(config, neat_path)
     ckpt_dir = path / "checkpoints"
@@ -112,10 +115,11 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
     last = checkpoint.latest(ckpt_dir) if resume else None
     if last is not None:
         pop, extra = checkpoint.restore(last, neat_config)
-        rows, champion, champion_gen = extra["rows"], extra["champion"], extra["champion_generation"]
+        rows, selector = extra["rows"], extra["selector"]
     else:
         pop = neat.Population(neat_config, seed=config.seed)
-        rows, champion, champion_gen = [], None, -1
+        rows = []
+        selector = ChampionSelector(config.seed, config.validation_lifetimes, config.validation_top)
     with Evaluator(config.task, config.morphology, config.robots, config.steps, config.n_workers,
                    config.backend, config.threshold, config.max_weight) as evaluator:
         bar = tqdm(total=config.generations, initial=pop.generation, unit="gen",
@@ -123,7 +127,7 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
         while pop.generation < config.generations:
             gen = pop.generation
             t0 = time.perf_counter()
-            seeds = generation_seeds(config.seed, gen, config.lifetimes)
+            seeds = training_seeds(config, gen)
             evaluated: list[neat.DefaultGenome] = []
 
             def fitness_function(genomes, neat_cfg, seeds=seeds, evaluated=evaluated):
@@ -135,28 +139,35 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
             n_species = len(pop.species.species)
             pop.run(fitness_function, 1)  # evaluate, then reproduce and speciate
             values = np.array([g.fitness for g in evaluated])
-            best = max(evaluated, key=lambda g: g.fitness)
-            if champion is None or best.fitness > champion.fitness:
-                # a copy: an elite's fitness is overwritten when it is evaluated again
-                champion, champion_gen = copy.deepcopy(best), gen
+            held_out = selector.update(
+                evaluated, gen, lambda gs, s: evaluator.evaluate(gs, neat_config, s)[0])
             rows.append({"generation": gen, "best_fitness": float(values.max()),
                          "mean_fitness": float(values.mean()), "std_fitness": float(values.std()),
+                         "validation_best": held_out, "champion_validation": selector.score,
                          "n_species": n_species, "seconds": round(time.perf_counter() - t0, 3)})
             write_stats(path / "stats.csv", rows)
-            write_champion(path, champion, neat_config, generation=champion_gen,
-                           task=config.task, morphology=config.morphology)
+            write_champion(path, selector.champion, neat_config, generation=selector.generation,
+                           task=config.task, morphology=config.morphology,
+                           validation_fitness=selector.score if selector.seeds else None)
             checkpoint.save(ckpt_dir / f"generation-{pop.generation:05d}.pkl", pop,
-                            {"rows": rows, "champion": champion,
-                             "champion_generation": champion_gen})
+                            {"rows": rows, "selector": selector})
             _prune(ckpt_dir)
             bar.set_postfix(best=f"{rows[-1]['best_fitness']:.3f}",
-                            mean=f"{rows[-1]['mean_fitness']:.3f}")
+                            mean=f"{rows[-1]['mean_fitness']:.3f}",
+                            champion=f"{selector.score:.3f}")
             bar.update(1)
         bar.close()
     if rows:
         plot_fitness(rows, path / "fitness.png",
                      title=f"{config.task}, morphology {config.morphology}, seed {config.seed}")
     return load_run(path)
+
+
+def training_seeds(config: EvolveConfig, generation: int) -> list[int]:
+    """Layout seeds of one generation's lifetimes: new each generation, or with
+    ``layouts = "fixed"`` generation 0's for the whole run."""
+    return generation_seeds(config.seed, 0 if config.layouts == "fixed" else generation,
+                            config.lifetimes)
 
 
 def _prune(directory: Path, keep: int = 2) -> None:

@@ -16,8 +16,10 @@ import neat
 __all__ = ["STATS_COLUMNS", "atomic_write", "champion_json", "plot_fitness", "read_stats",
            "write_champion", "write_stats"]
 
-STATS_COLUMNS = ("generation", "best_fitness", "mean_fitness", "std_fitness", "n_species",
-                 "seconds")
+STATS_COLUMNS = ("generation", "best_fitness", "mean_fitness", "std_fitness", "validation_best",
+                 "champion_validation", "n_species", "seconds")
+"""``validation_best``: the generation's best held-out score; ``champion_validation``: the
+champion's (both the training fitness where the run has no held-out layouts)."""
 
 
 def atomic_write(path: str | Path, data: bytes | str) -> Path:
@@ -85,7 +87,8 @@ def write_champion(run_dir: Path, genome: neat.DefaultGenome, config: neat.Confi
 
 
 def plot_fitness(rows: list[dict[str, Any]], path: str | Path, title: str = "") -> None:
-    """``fitness.png``: best and mean (± std) fitness over the generations."""
+    """``fitness.png``: best and mean (± std) fitness over the generations, and the held-out
+    scores the champion is chosen on."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -99,6 +102,11 @@ def plot_fitness(rows: list[dict[str, Any]], path: str | Path, title: str = "") 
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(gen, best, label="best", color="tab:red")
     ax.plot(gen, mean, label="mean", color="tab:blue")
+    if all(r.get("validation_best") is not None for r in rows):
+        ax.plot(gen, [r["validation_best"] for r in rows], label="best on held-out layouts",
+                color="tab:green", lw=1)
+        ax.plot(gen, [r["champion_validation"] for r in rows], label="champion, held-out",
+                color="tab:green", ls="--")
     ax.fill_between(gen, mean - std, mean + std, color="tab:blue", alpha=0.2, label="mean ± std")
     ax.set_xlabel("generation")
     ax.set_ylabel("fitness")

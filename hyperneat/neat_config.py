@@ -11,7 +11,7 @@ from neat.genes import DefaultConnectionGene, DefaultNodeGene
 
 from hyperneat.genome import CoAdaptiveGenome
 
-__all__ = ["CPPN_INPUTS", "NeatConfigError", "default_path", "load"]
+__all__ = ["CPPN_INPUTS", "PRESETS", "NeatConfigError", "default_path", "load", "preset_path"]
 
 CPPN_INPUTS = ("x1", "y1", "z1", "x2", "y2", "z2", "delta", "angle")
 """The CPPN's inputs, in order; its outputs are (weight, bias)."""
@@ -34,10 +34,24 @@ class NeatConfigError(ValueError):
     """A neat config file that is missing, malformed, incomplete or has unknown keys."""
 
 
+PRESETS = ("default", "paper")
+"""Shipped configs by name: ``default`` (small, heritable mutations: the one that learns on new
+layouts) and ``paper`` (Putter & Nitschke's mutation rates, kept for comparison)."""
+
+
+def preset_path(name: str = "default", coadaptive: bool = False) -> Path:
+    """The shipped config of a preset: ``cppn[-m5][-paper].ini``."""
+    if name not in PRESETS:
+        raise NeatConfigError(f"unknown neat config preset {name!r}; valid: {', '.join(PRESETS)} "
+                              "(or a config file's path)")
+    stem = "cppn-m5" if coadaptive else "cppn"
+    suffix = "" if name == "default" else f"-{name}"
+    return Path(str(resources.files("hyperneat") / "configs" / f"{stem}{suffix}.ini"))
+
+
 def default_path(coadaptive: bool = False) -> Path:
-    """The shipped config: ``cppn.ini``, or ``cppn-m5.ini`` for morphology 5."""
-    name = "cppn-m5.ini" if coadaptive else "cppn.ini"
-    return Path(str(resources.files("hyperneat") / "configs" / name))
+    """The shipped default config: ``cppn.ini``, or ``cppn-m5.ini`` for morphology 5."""
+    return preset_path("default", coadaptive)
 
 
 def _genome_keys(genome_type: type) -> set[str]:
@@ -50,10 +64,15 @@ def _genome_keys(genome_type: type) -> set[str]:
 
 
 def load(path: str | Path | None = None, coadaptive: bool | None = None) -> neat.Config:
-    """Load a neat config; the genome type follows its section (``DefaultGenome`` or
-    ``CoAdaptiveGenome``). ``coadaptive`` picks the shipped file when ``path`` is None, and
-    when given with a path, insists on that genome type."""
-    path = Path(path) if path is not None else default_path(bool(coadaptive))
+    """Load a neat config: a file, or a shipped preset by name (:data:`PRESETS`).
+
+    The genome type follows the file's section (``DefaultGenome`` or ``CoAdaptiveGenome``).
+    ``coadaptive`` picks the shipped file when ``path`` is None or a preset name, and when
+    given with a path, insists on that genome type.
+    """
+    if path is None or str(path) in PRESETS:
+        path = preset_path("default" if path is None else str(path), bool(coadaptive))
+    path = Path(path)
     if not path.is_file():
         raise NeatConfigError(f"neat config {path} does not exist")
     parser = configparser.ConfigParser()

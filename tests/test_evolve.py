@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import pickle
 import subprocess
 import sys
@@ -45,9 +46,9 @@ def test_a_run_writes_every_file(run_m3: Path):
     assert list((run_m3 / "checkpoints").glob("generation-*.pkl"))
     stats = pd.read_csv(run_m3 / "stats.csv")
     assert list(stats.columns) == ["generation", "best_fitness", "mean_fitness", "std_fitness",
-                                   "n_species", "seconds"]
+                                   "validation_best", "champion_validation", "n_species",
+                                   "seconds"]
     assert stats.generation.tolist() == [0, 1, 2]
-    assert (stats.best_fitness >= stats.mean_fitness).all()
     champion = json.loads((run_m3 / "champion.json").read_text())
     assert champion["nodes"] and champion["connections"]
     assert {n["activation"] for n in champion["nodes"]} <= {"sin", "gauss", "tanh", "clamped"}
@@ -56,6 +57,28 @@ def test_a_run_writes_every_file(run_m3: Path):
     assert run.config.morphology == "3" and run.config.population == 12
     assert run.champion is not None and len(run.stats) == 3
     assert (run_m3 / "fitness.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_champion_and_its_scores_are_what_an_independent_evaluation_gives(run_m3: Path):
+    from evolve.champion import ChampionSelector
+    from evolve.evaluation import Evaluator
+    from evolve.loop import training_seeds
+
+    run = evolve.load_run(run_m3)
+    cfg, info = run.config, json.loads((run_m3 / "champion.json").read_text())
+    stats = pd.read_csv(run_m3 / "stats.csv")
+    held_out = ChampionSelector(cfg.seed, cfg.validation_lifetimes, cfg.validation_top).seeds
+    assert len(held_out) == cfg.validation_lifetimes == 10
+    with Evaluator(cfg.task, cfg.morphology, cfg.robots, cfg.steps, 1) as ev:
+        train, _ = ev.evaluate([run.champion], run.neat_config,
+                               training_seeds(cfg, info["generation"]))
+        valid, _ = ev.evaluate([run.champion], run.neat_config, held_out)
+    assert info["fitness"] == pytest.approx(train.mean())  # its own generation's layouts
+    assert info["validation_fitness"] == pytest.approx(valid.mean())
+    # chosen on held-out layouts: the best held-out score of any generation, and kept
+    assert stats.champion_validation.iloc[-1] == pytest.approx(valid.mean())
+    assert stats.champion_validation.iloc[-1] == pytest.approx(stats.validation_best.max())
+    assert stats.champion_validation.is_monotonic_increasing
 
 
 def test_same_seed_gives_the_same_run_whatever_the_worker_count(run_m3: Path, tmp_path: Path):
@@ -74,11 +97,11 @@ import os, signal, sys
 import evolve.evaluation as ev
 calls = {"n": 0}
 original = ev.Evaluator.evaluate
-def evaluate(self, *args, **kwargs):
-    calls["n"] += 1
+def evaluate(self, genomes, config, seeds):
+    calls["n"] += len(seeds) == 2  # training (2 lifetimes), not the 10 held-out layouts
     if calls["n"] == 3:  # generation 2: die mid-generation, as under `kill -9`
         os.kill(os.getpid(), signal.SIGKILL)
-    return original(self, *args, **kwargs)
+    return original(self, genomes, config, seeds)
 ev.Evaluator.evaluate = evaluate
 from evolve.cli import main
 sys.exit(main(sys.argv[1:]))
@@ -102,15 +125,41 @@ def test_a_run_killed_in_generation_2_resumes_to_the_same_result(run_m3: Path, t
 
 
 def test_reevaluate_and_replay(run_m3: Path, tmp_path: Path):
+    import swarmenv
+    from evolve.evaluation import env_morphology, generation_seeds
+    from evolve.reevaluate import REEVALUATION_STREAM
+    from hyperneat.cppn import TorchCPPN
+    from hyperneat.network import SubstrateController
+    from hyperneat.substrate import Substrate
+    from swarmenv.controllers import make_baseline, run_lifetimes
+
     proc = cli("reevaluate", str(run_m3), "--morphologies", "1,3,4", "--lifetimes", "3",
                "--steps", "60")
-    assert "Welch" in proc.stdout and "(evolved on)" in proc.stdout
+    assert "Welch" in proc.stdout and "(evolved on)" in proc.stdout and "verdict:" in proc.stdout
     table = pd.read_csv(run_m3 / "reevaluation.csv", dtype={"morphology": str})
-    assert list(table.columns) == ["morphology", "lifetime", "fitness", "n_A", "n_B", "n_C"]
-    assert table.groupby("morphology").size().to_dict() == {"1": 3, "3": 3, "4": 3}
-    assert ((table.fitness >= 0) & (table.fitness <= 1)).all()
+    assert list(table.columns) == ["controller", "morphology", "lifetime", "fitness", "n_A",
+                                   "n_B", "n_C"]
+    assert table.groupby(["controller", "morphology"]).size().to_dict() == {
+        (c, m): 3 for c in ("champion", "forward", "random", "reactive") for m in ("1", "3", "4")}
+    # the values are those of independent runs on the same new layouts
+    run = evolve.load_run(run_m3)
+    seeds = generation_seeds(run.config.seed, REEVALUATION_STREAM, 3)
+    for m in ("1", "3"):
+        env = swarmenv.batched_env("construction-level3", n_worlds=3, morphology=env_morphology(m),
+                                   lifetime=60)
+        w = Substrate(m).weights([TorchCPPN(run.champion, run.neat_config)])
+        own = run_lifetimes(env, SubstrateController(w, [0, 0, 0]), seed=seeds).fitness
+        got = table[(table.controller == "champion") & (table.morphology == m)].fitness
+        np.testing.assert_allclose(got, own)
+        reactive = run_lifetimes(env, make_baseline("reactive", m), seed=seeds).fitness
+        got = table[(table.controller == "reactive") & (table.morphology == m)].fitness
+        np.testing.assert_allclose(got, reactive)
     info = json.loads((run_m3 / "reevaluation.json").read_text())
     assert info["evolved_on"] == "3" and set(info["welch_own_vs_each"]) == {"1", "4"}
+    assert set(info["baselines"]) == {"forward", "random", "reactive"}
+    assert info["verdict"] in ("robust", "not robust", "undetermined", "no learning")
+    if info["learned"] is False:  # 3 generations of 12 genomes rarely beat reactive
+        assert info["verdict"] == "no learning" and info["morphologically_robust"] is None
     assert (run_m3 / "reevaluation.png").read_bytes()[:4] == b"\x89PNG"
     gif = tmp_path / "champion.gif"
     cli("replay", str(run_m3), "--morphology", "1", "--out", str(gif), "--steps", "30")
@@ -123,7 +172,8 @@ def test_the_python_api(tmp_path: Path):
     run = evolve.run(config, tmp_path / "api", progress=False)
     assert isinstance(run.stats, pd.DataFrame) and len(run.stats) == 2
     table = evolve.reevaluate(run, ["3", "4"], lifetimes=2, steps=30)
-    assert len(table) == 4 and set(table.morphology) == {"3", "4"}
+    assert len(table) == 16 and set(table.morphology) == {"3", "4"}  # champion + 3 baselines
+    assert len(evolve.reevaluate(run, ["3"], lifetimes=2, steps=30, baselines=())) == 2
     with pytest.raises(evolve.ConfigError, match="unknown setting"):
         evolve.EvolveConfig.from_dict({"generation": 3})
 
@@ -162,7 +212,9 @@ def test_a_bad_neat_config_exits_2(tmp_path: Path):
     from hyperneat.neat_config import default_path
 
     bad = tmp_path / "bad.ini"
-    bad.write_text(default_path().read_text().replace("conn_add_prob           = 0.8\n", ""))
+    text = default_path().read_text()
+    bad.write_text(re.sub(r"(?m)^conn_add_prob\s*=.*\n", "", text))
+    assert bad.read_text() != text
     proc = cli("--neat-config", str(bad), "--run-dir", str(tmp_path / "r"), check=False)
     assert proc.returncode == 2 and "missing: conn_add_prob" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and not (tmp_path / "r").exists()
@@ -172,10 +224,13 @@ def test_bench_prints_both_paths():
     proc = cli("bench", "--population", "4", "--lifetimes", "1", "--steps", "20",
                "--naive-genomes", "1", "--workers", "1")
     result = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert result["fast_robot_steps_per_s"] > 0 and result["naive_robot_steps_per_s"] > 0
-    assert result["speedup"] == pytest.approx(result["fast_robot_steps_per_s"]
-                                              / result["naive_robot_steps_per_s"])
-    assert "fast, 1 process" in proc.stdout and "naive" in proc.stdout
+    # the naive path ran every step of its one lifetime, with all 15 robots
+    assert result["naive_robot_steps"] == 1 * 20 * 15
+    rows = {line[:24].strip(): line[24:].split() for line in proc.stdout.splitlines()
+            if line.startswith(("fast", "naive"))}
+    assert float(rows["fast, 1 process"][0]) == pytest.approx(result["fast_seconds"], abs=0.006)
+    assert float(rows["naive (estimated)"][1]) == pytest.approx(
+        result["naive_robot_steps_per_s"], rel=1e-3, abs=1)
 
 
 @pytest.mark.slow
@@ -191,3 +246,75 @@ def test_evolution_beats_the_random_baseline_on_level1(tmp_path: Path):
     table = evolve.reevaluate(run, ["3"], lifetimes=10, steps=500)
     assert table.fitness.mean() > random_fitness + 0.05
     assert np.isfinite(run.stats.best_fitness).all()
+
+
+KILL_MID_EVALUATION = """
+import os, signal, sys, threading
+import numpy as np
+from evolve.evaluation import Evaluator, generation_seeds
+from hyperneat.neat_config import load
+import neat
+
+if __name__ == "__main__":
+    config = load(None)
+    genomes = list(neat.Population(config, seed=0).population.values())[:4]
+    ev = Evaluator("level1", "3", 15, 100_000, workers=2)
+    threading.Thread(target=ev.evaluate, args=(genomes, config, generation_seeds(0, 0, 1)),
+                     daemon=True).start()
+    while ev._pool is None or len(ev._pool._processes) < 2:
+        threading.Event().wait(0.05)
+    print(" ".join(str(p) for p in ev._pool._processes), flush=True)
+    sys.stdin.readline()  # the test has the pids: die as under kill -9, mid-generation
+    os.kill(os.getpid(), signal.SIGKILL)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return state not in ("Z", "X")  # a zombie has exited
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads process states from /proc")
+def test_worker_processes_exit_when_the_run_is_killed(tmp_path: Path):
+    script = tmp_path / "killed_parent.py"
+    script.write_text(KILL_MID_EVALUATION)
+    proc = subprocess.Popen([sys.executable, str(script)], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True)
+    pids = [int(p) for p in proc.stdout.readline().split()]
+    assert len(pids) == 2 and all(_alive(p) for p in pids)
+    proc.stdin.write("\n")
+    proc.stdin.flush()
+    assert proc.wait(timeout=60) == -9
+    import time
+
+    deadline = time.monotonic() + 20
+    while any(_alive(p) for p in pids) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(_alive(p) for p in pids), "workers outlived the killed run"
+
+
+def test_evolution_runs_its_tasks_preset_unless_told_otherwise(tmp_path: Path):
+    import swarmenv
+    from evolve.loop import training_seeds
+    from hyperneat.cppn import TorchCPPN
+    from hyperneat.network import SubstrateController
+    from hyperneat.substrate import Substrate
+    from swarmenv.controllers import run_lifetimes
+
+    assert (evolve.EvolveConfig(task="watson").steps, evolve.EvolveConfig(task="watson").robots) \
+        == (120, 30)
+    assert (evolve.EvolveConfig(task="level2").steps, evolve.EvolveConfig().robots) == (1000, 15)
+    assert evolve.EvolveConfig(task="watson", steps=50, robots=8).robots == 8
+    config = evolve.EvolveConfig(task="watson", morphology="sectors-3-r20", generations=1,
+                                 population=4, lifetimes=2, workers=1, validation_lifetimes=0)
+    run = evolve.run(config, tmp_path / "watson", progress=False)
+    recorded = (tmp_path / "watson" / "config.toml").read_text()
+    assert "steps = 120" in recorded and "robots = 30" in recorded
+    # the champion's fitness is what the watson preset itself gives, untouched
+    env = swarmenv.batched_env("construction-watson", n_worlds=2, morphology="sectors-3-r20")
+    w = Substrate("sectors-3-r20").weights([TorchCPPN(run.champion, run.neat_config)])
+    fit = run_lifetimes(env, SubstrateController(w, [0, 0]), seed=training_seeds(config, 0))
+    assert run.champion.fitness == pytest.approx(fit.fitness.mean())

@@ -14,7 +14,7 @@ import torch
 import swarmenv
 from hyperneat.cppn import TorchCPPN
 from hyperneat.genome import CoAdaptiveGenome
-from hyperneat.neat_config import NeatConfigError, default_path, load
+from hyperneat.neat_config import PRESETS, NeatConfigError, default_path, load, preset_path
 from hyperneat.network import SubstrateController
 from hyperneat.reference import reference_network
 from hyperneat.substrate import Substrate, expressed
@@ -33,24 +33,73 @@ def evolved_genomes(config: neat.Config, n: int, seed: int, mutations: int = 30)
 
 
 @pytest.mark.parametrize("coadaptive", [False, True])
-def test_shipped_config_states_the_values_that_matter(coadaptive: bool):
-    text = default_path(coadaptive).read_text()
-    assert "initial_connection" in text  # stated, not left to neat's silent default
-    c = load(coadaptive=coadaptive)
+@pytest.mark.parametrize("preset", PRESETS)
+def test_shipped_config_states_the_values_that_matter(coadaptive: bool, preset: str):
+    path = preset_path(preset, coadaptive)
+    assert "initial_connection" in path.read_text()  # stated, not left to neat's silent default
+    c = load(preset, coadaptive=coadaptive)
     g = c.genome_config
     assert (g.num_inputs, g.num_outputs, g.num_hidden, g.feed_forward) == (8, 2, 0, True)
     assert g.initial_connection == "full_direct"
-    assert (g.node_add_prob, g.conn_add_prob, g.conn_delete_prob) == (0.25, 0.8, 0.002)
-    assert (g.weight_mutate_rate, g.weight_mutate_power, g.weight_replace_rate) == (0.8, 0.5, 0.1)
+    if preset == "paper":  # Putter & Nitschke's rates
+        assert (g.node_add_prob, g.conn_add_prob, g.conn_delete_prob) == (0.25, 0.8, 0.002)
+        assert (g.weight_mutate_rate, g.weight_mutate_power, g.weight_replace_rate) == (0.8, 0.5, 0.1)
+        assert g.activation_mutate_rate == 0.1
+    else:  # small, heritable steps (the config's comments say why)
+        assert (g.node_add_prob, g.conn_add_prob, g.conn_delete_prob) == (0.03, 0.1, 0.002)
+        assert (g.weight_mutate_rate, g.weight_mutate_power, g.weight_replace_rate) == (0.8, 0.1, 0.0)
+        assert (g.bias_mutate_power, g.bias_replace_rate, g.activation_mutate_rate) == (0.1, 0.0, 0.0)
     assert sorted(g.activation_options) == ["clamped", "gauss", "sin", "tanh"]
     assert c.pop_size == 150 and c.fitness_criterion == "max"
     assert c.reproduction_config.survival_threshold == 0.3
-    assert c.reproduction_config.elitism == 2
     assert (c.genome_type is CoAdaptiveGenome) == coadaptive
     if coadaptive:
         start = tuple(s.label in morphologies.catalogue.M5_START for s in morphologies.get(1).sensors)
         assert g.sensor_flags_initial == start
         assert g.sensor_flags_always_on == (10,)
+
+
+def test_the_presets_differ_only_in_mutation_rates():
+    def values(path):
+        return {k: v for line in path.read_text().splitlines() if "=" in line
+                and not line.startswith("#") for k, v in [map(str.strip, line.split("=", 1))]}
+
+    for coadaptive in (False, True):
+        a, b = values(preset_path("default", coadaptive)), values(preset_path("paper", coadaptive))
+        assert a.keys() == b.keys()
+        assert {k for k in a if a[k] != b[k]} == {
+            "node_add_prob", "conn_add_prob", "activation_mutate_rate", "bias_mutate_power",
+            "bias_replace_rate", "weight_mutate_power", "weight_replace_rate"}
+    with pytest.raises(NeatConfigError, match="unknown neat config preset 'fast'; valid: default, paper"):
+        preset_path("fast")
+
+
+def test_each_species_best_genomes_survive_unchanged():
+    """The shipped elitism in action: every species' best genomes (by fitness) are in the next
+    generation, with the same genes; the rest are offspring."""
+    c = load()
+    c.pop_size = 40
+    pop = neat.Population(c, seed=3)
+    before = {}
+
+    def fitness(genomes, config):
+        for key, g in genomes:
+            g.fitness = (key * 7919) % 101 / 100.0  # distinct, order unrelated to the key
+        before.update({key: (g.fitness, pickle.dumps((g.nodes, g.connections)))
+                       for key, g in genomes})
+
+    members = {sid: list(s.members) for sid, s in pop.species.species.items()}
+    pop.run(fitness, 1)
+    elites = c.reproduction_config.elitism
+    assert elites >= 1
+    kept = set(pop.population) & set(before)
+    expected = set()
+    for keys in members.values():
+        expected |= set(sorted(keys, key=lambda k: -before[k][0])[:elites])
+    assert expected <= kept and len(kept) <= elites * len(members)
+    for key in kept:
+        assert pickle.dumps((pop.population[key].nodes, pop.population[key].connections)) \
+            == before[key][1]
 
 
 def test_config_missing_or_unknown_keys_are_refused(tmp_path: Path):

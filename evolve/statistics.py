@@ -1,0 +1,61 @@
+"""The tests behind every verdict: Welch's t-test, "did it learn", "is it morphologically robust"."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["ALPHA", "VERDICTS", "learned", "robustness", "welch"]
+
+ALPHA = 0.05
+"""Significance level of the verdicts."""
+
+VERDICTS = ("robust", "not robust", "undetermined", "no learning")
+"""What :func:`robustness` can say of a controller."""
+
+
+def welch(a, b) -> dict[str, float]:
+    """Two-sided Welch t-test of sample ``a`` against sample ``b``: ``{"t", "p"}``.
+
+    Samples of fewer than two values give NaN (nothing can be said). Where both samples are
+    constant, scipy gives NaN too, but the answer is known: equal constants do not differ
+    (t = 0, p = 1), unequal ones differ with certainty (t = ±inf, p = 0).
+    """
+    from scipy import stats
+
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if len(a) < 2 or len(b) < 2:
+        return {"t": float("nan"), "p": float("nan")}
+    if np.ptp(a) == 0 and np.ptp(b) == 0:
+        if a[0] == b[0]:
+            return {"t": 0.0, "p": 1.0}
+        return {"t": float(np.copysign(np.inf, a[0] - b[0])), "p": 0.0}
+    t, p = stats.ttest_ind(a, b, equal_var=False)
+    return {"t": float(t), "p": float(p)}
+
+
+def learned(champion, reactive, alpha: float = ALPHA) -> bool | None:
+    """Whether the champion beats the ``reactive`` baseline on the same layouts.
+
+    True: significantly higher mean (Welch, two-sided, p < alpha); False: not; None where the
+    test cannot be made (too few lifetimes, or no reactive baseline for the morphology).
+    """
+    if reactive is None or len(reactive) < 2 or len(champion) < 2:
+        return None
+    test = welch(champion, reactive)
+    return bool(np.mean(champion) > np.mean(reactive) and test["p"] < alpha)
+
+
+def robustness(own, others, has_learned: bool | None, alpha: float = ALPHA) -> str:
+    """The verdict on a controller re-evaluated on other morphologies (one of :data:`VERDICTS`).
+
+    A controller that did not learn is not robust or fragile, it is "no learning"; one that
+    did is "not robust" where the others are significantly worse than its own morphology,
+    "robust" where they are not, and "undetermined" where no test can be made.
+    """
+    if has_learned is False:
+        return "no learning"
+    test = welch(own, others)
+    if has_learned is None or np.isnan(test["p"]):
+        return "undetermined"
+    worse = np.mean(others) < np.mean(own)
+    return "not robust" if worse and test["p"] < alpha else "robust"
