@@ -30,9 +30,9 @@ def _run_parser() -> argparse.ArgumentParser:
     p.add_argument("--layouts", default="new", choices=["new", "fixed"],
                    help="new layouts every generation (default), or the same ones all run as "
                         "in the papers")
-    p.add_argument("--validation-lifetimes", type=int, default=10, metavar="N",
+    p.add_argument("--validation-lifetimes", type=int, default=20, metavar="N",
                    help="held-out layouts the champion is chosen on (0: best training fitness)")
-    p.add_argument("--validation-top", type=int, default=5, metavar="K",
+    p.add_argument("--validation-top", type=int, default=3, metavar="K",
                    help="best genomes of each generation scored on the held-out layouts")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=0, help="worker processes (0: all cores)")

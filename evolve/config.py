@@ -46,9 +46,9 @@ class EvolveConfig:
     """Robots per team; None takes the task preset's (15 for the levels, 30 watson)."""
     layouts: str = "new"
     """'new': new random layouts every generation; 'fixed': the same ones all run (the papers')."""
-    validation_lifetimes: int = 10
+    validation_lifetimes: int = 20
     """Held-out layouts the champion is chosen on; 0 takes the best training fitness instead."""
-    validation_top: int = 5
+    validation_top: int = 3
     """Best genomes of each generation (by training fitness) scored on the held-out layouts."""
     seed: int = 0
     """Seed of everything random in the run."""

@@ -68,7 +68,7 @@ def test_the_champion_and_its_scores_are_what_an_independent_evaluation_gives(ru
     cfg, info = run.config, json.loads((run_m3 / "champion.json").read_text())
     stats = pd.read_csv(run_m3 / "stats.csv")
     held_out = ChampionSelector(cfg.seed, cfg.validation_lifetimes, cfg.validation_top).seeds
-    assert len(held_out) == cfg.validation_lifetimes == 10
+    assert len(held_out) == cfg.validation_lifetimes == 20
     with Evaluator(cfg.task, cfg.morphology, cfg.robots, cfg.steps, 1) as ev:
         train, _ = ev.evaluate([run.champion], run.neat_config,
                                training_seeds(cfg, info["generation"]))
