@@ -234,18 +234,21 @@ def test_bench_prints_both_paths():
 
 
 @pytest.mark.slow
-def test_evolution_beats_the_random_baseline_on_level1(tmp_path: Path):
-    import swarmenv
-    from swarmenv.controllers import make_baseline, run_lifetimes
+def test_evolution_beats_the_reactive_baseline_on_new_level1_layouts(tmp_path: Path):
+    """A small budget learns at level 1: the champion, on 20 layouts it never saw, beats the
+    hand-written reactive controller on the same layouts (Welch p < 0.01), and the
+    population's mean fitness rises."""
+    from evolve.reevaluate import summary
 
-    config = evolve.EvolveConfig(task="level1", morphology="3", generations=10, population=40,
-                                 lifetimes=3, steps=500)
+    config = evolve.EvolveConfig(task="level1", morphology="3", generations=4)  # else defaults
     run = evolve.run(config, tmp_path / "learn", progress=False)
-    env = swarmenv.batched_env("construction-level1", n_worlds=10, morphology=3, lifetime=500)
-    random_fitness = run_lifetimes(env, make_baseline("random", seed=0), seed=0).fitness.mean()
-    table = evolve.reevaluate(run, ["3"], lifetimes=10, steps=500)
-    assert table.fitness.mean() > random_fitness + 0.05
-    assert np.isfinite(run.stats.best_fitness).all()
+    table = evolve.reevaluate(run, ["3"], lifetimes=20, baselines=("forward", "reactive"))
+    info = summary(table, "3")
+    assert info["learned"] is True, info
+    assert info["mean"]["3"] > info["baselines"]["reactive"]["3"] > info["baselines"]["forward"]["3"]
+    assert info["welch_vs_reactive"]["p"] < 0.01
+    mean = run.stats.mean_fitness.to_numpy()
+    assert mean[-1] > mean[0]
 
 
 KILL_MID_EVALUATION = """
