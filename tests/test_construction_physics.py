@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
+import pymunk
 import pytest
 
 import swarmenv
 from swarmenv.envs.construction.layout import Layout
 from swarmenv.envs.construction.schema import LEVEL3_SCHEMA, SIDES, TYPES
+from swarmenv.morphologies import Morphology, Sensor
 
 R_ROBOT = 0.15
 GAP = 0.005  # robot fronts start this close to a block side: within the touch distance
@@ -191,3 +193,26 @@ def test_attached_robot_lets_go_after_the_timeout_and_backs_off():
     x0 = env.core.robot_xy[0, 0, 0]
     drive(env, 5)
     assert env.core.robot_xy[0, 0, 0] < x0 - 0.05  # reversing, although told to go forward
+
+
+def test_walls_are_sensed_at_the_surface_pymunk_collides_with():
+    # proximity sensors facing each wall; the true gap is pymunk's distance to the wall shapes
+    sensor = Morphology("front", (Sensor("proximity", 0),))
+    robots = [(19.0, 10.0, 0.0), (10.0, 0.6, -np.pi / 2), (0.5, 4.0, np.pi), (4.0, 19.3, np.pi / 2)]
+    env = swarmenv.batched_env("construction-level2", n_worlds=1, morphology=sensor,
+                               n_robots=4, n_a=1, n_b=0, n_c=0)
+    obs = env.reset(layouts=[layout(robots, [(10.0, 10.0, 0.0, 0)])])
+    walls = [s for s in env.core.io.worlds[0].space.shapes if isinstance(s, pymunk.Segment)]
+    assert len(walls) == 4
+
+    def gaps() -> np.ndarray:
+        return np.array([max(min(w.point_query(tuple(p)).distance for w in walls) - R_ROBOT, 0.0)
+                         for p in env.core.robot_xy[0]])
+
+    start = gaps()
+    assert start.min() > 0.2  # the robots are clear of the walls
+    np.testing.assert_allclose(obs[0, :, 0], 1.0 - start, atol=1e-6)
+    for _ in range(40):  # drive into the walls until pymunk stops them
+        obs, *_ = env.step(np.ones((1, 4, 2)))
+    assert gaps().max() < 1e-6
+    np.testing.assert_allclose(obs[0, :, 0], 1.0, atol=1e-6)

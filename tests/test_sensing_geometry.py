@@ -36,7 +36,7 @@ IMPLS = pytest.mark.parametrize("impl", [cone_query, cone_query_reference],
                                 ids=["kernel", "reference"])
 
 
-def query(impl, robots, sensors, blocks=(), active=None, size=(10.0, 10.0)):
+def query(impl, robots, sensors, blocks=(), active=None, size=(10.0, 10.0), wall_inset=0.0):
     """One-world scene: robots (x, y, angle), blocks (x, y, angle, state, type, need),
     sensors (bearing, range, fov, mask). Returns outputs with the world axis dropped."""
     robots = np.asarray(robots, float).reshape(-1, 3)
@@ -47,7 +47,7 @@ def query(impl, robots, sensors, blocks=(), active=None, size=(10.0, 10.0)):
                blocks[None, :, :2], blocks[None, :, 2], blocks[None, :, 3].astype(np.int8),
                blocks[None, :, 4].astype(np.int8), blocks[None, :, 5].astype(np.int32), BLOCK,
                size[0], size[1], sensors[:, 0], sensors[:, 1], sensors[:, 2],
-               sensors[:, 3].astype(np.int32))
+               sensors[:, 3].astype(np.int32), wall_inset=wall_inset)
     return tuple(o[0] for o in out)
 
 
@@ -132,6 +132,21 @@ def test_walls(impl):
     assert kind[1, 1] == KIND_WALL
     assert dist[1, 1] == pytest.approx(2.0 / abs(math.cos(3 * math.pi / 4 + 0.1)) - R_ROBOT)
     assert dist[1, 0] == np.inf  # x = 10 is 8 m away, beyond range
+
+
+@IMPLS
+def test_walls_are_their_surfaces_wall_inset_inside_the_edges(impl):
+    # pymunk walls are segments on the edges with a radius: they collide that far inside
+    sensors = [(0.0, 5.0, 0.2, MASK_WALL), (math.pi / 2, 5.0, 0.2, MASK_WALL)]
+    robots = [(1.0, 5.0, math.pi), (2.0, 9.0, 0.0)]
+    for inset in (0.05, 0.4):
+        dist, kind, *_ = query(impl, robots, sensors, wall_inset=inset)
+        assert kind[0, 0] == kind[1, 1] == KIND_WALL
+        assert dist[0, 0] == pytest.approx(1.0 - inset - R_ROBOT)  # x = 0 wall, behind robot 0
+        assert dist[1, 1] == pytest.approx(1.0 - inset - R_ROBOT)  # y = 10 wall, left of robot 1
+    # a robot centre beyond the surface (inside the wall's thickness) reads contact
+    dist, *_ = query(impl, [(0.2, 5.0, math.pi)], sensors[:1], wall_inset=0.3)
+    assert dist[0, 0] == 0.0
 
 
 @IMPLS
@@ -228,8 +243,9 @@ def random_scene(seed, n_worlds=3, n_robots=6, n_blocks=5):
 @pytest.mark.parametrize("seed", range(8))
 def test_kernel_matches_reference(seed):
     args = random_scene(seed)
-    got = cone_query(*args)
-    want = cone_query_reference(*args)
+    inset = 0.05 * (seed % 3)
+    got = cone_query(*args, wall_inset=inset)
+    want = cone_query_reference(*args, wall_inset=inset)
     np.testing.assert_allclose(got[0], want[0], rtol=0, atol=1e-9)
     for g, w in zip(got[1:], want[1:], strict=True):
         np.testing.assert_array_equal(g, w)

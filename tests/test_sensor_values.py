@@ -1,7 +1,8 @@
 """Sensor values per type (docs/construction.md, Sensors), read through SensorBank on built scenes.
 
 Every scene is one 20 m × 20 m world with robot 0 at its centre, so walls are ~10 m away (beyond
-every default range) unless a test moves the robot next to one. Objects are placed so that `d`,
+every default range) unless a test moves the robot next to one. Walls are pymunk segments of radius
+WALL on the arena's edges, so their surfaces are WALL inside them. Objects are placed so that `d`,
 the distance from robot 0's edge to the object's nearest point, is known exactly.
 """
 
@@ -13,12 +14,13 @@ import numpy as np
 import pytest
 
 from swarmenv.morphologies import Morphology, Sensor, get
-from swarmenv.sensing.sensors import Scene, SensorBank
+from swarmenv.sensing.sensors import Scene, SensorBank, SensorParams
 
 RADIUS = 0.15
 BLOCK = 1.0
 HS = 0.5 * BLOCK
 ARENA = 20.0
+WALL = 0.05
 CX, CY = 10.0, 10.0
 FREE, ZONE = 1, 2
 A, B, C = 0, 1, 2
@@ -30,7 +32,7 @@ TYPES = ("proximity", "ultrasonic", "colour_proximity", "colour_ranged", "camera
 # ---------------------------------------------------------------- scene building
 
 
-def make_scene(robots, blocks=(), active=None, arena=ARENA):
+def make_scene(robots, blocks=(), active=None, arena=ARENA, wall=WALL):
     """One world. robots: (x, y, heading); blocks: (x, y, angle, state, type), need = type + 1."""
     r = np.asarray(robots, float).reshape(-1, 3)
     b = np.asarray(blocks, float).reshape(-1, 5)
@@ -40,17 +42,17 @@ def make_scene(robots, blocks=(), active=None, arena=ARENA):
                  robot_radius=RADIUS, block_xy=b[None, :, :2], block_angle=b[None, :, 2],
                  block_state=b[None, :, 3].astype(np.int8), block_type=btype[None],
                  block_need=(btype.astype(np.int32) + 1)[None], block_size=BLOCK,
-                 width=arena, height=arena)
+                 width=arena, height=arena, wall_inset=wall)
 
 
 def morph(*sensors):
     return sensors[0] if isinstance(sensors[0], Morphology) else Morphology("test", sensors)
 
 
-def read(sensors, robots, blocks=(), **kw):
-    """Robot 0's observation."""
+def read(sensors, robots, blocks=(), params=None, **kw):
+    """Robot 0's observation (with the default SensorParams unless given)."""
     sensors = sensors if isinstance(sensors, (list, tuple)) else [sensors]
-    return SensorBank(morph(*sensors)).read(make_scene(robots, blocks, **kw))[0, 0]
+    return SensorBank(morph(*sensors), params or SensorParams()).read(make_scene(robots, blocks, **kw))[0, 0]
 
 
 def me(heading=0.0):
@@ -79,9 +81,9 @@ def robot(direction, d, heading=0.0, origin=(CX, CY)):
 
 
 def facing_wall(d, heading=0.0):
-    """Robot 0 pose with the wall at x = ARENA straight ahead at edge distance `d`."""
+    """Robot 0 pose with the wall's surface (x = ARENA − WALL) straight ahead at edge distance `d`."""
     assert heading == 0.0
-    return (ARENA - RADIUS - d, CY, 0.0)
+    return (ARENA - WALL - RADIUS - d, CY, 0.0)
 
 
 def ultrasonic_value(d):
@@ -113,6 +115,14 @@ def test_proximity_sees_robots(d):
 @pytest.mark.parametrize("d", [0.0, 0.4, 0.9])
 def test_proximity_sees_walls(d):
     assert read(Sensor("proximity", 0), [facing_wall(d)])[0] == pytest.approx(1.0 - d, abs=1e-6)
+
+
+@pytest.mark.parametrize("wall", [0.0, 0.05, 0.3])
+def test_walls_are_sensed_at_their_surface_inside_the_edge(wall):
+    # robot 0 faces the x = ARENA edge, 0.5 m from it: the surface is `wall` nearer
+    pose = (ARENA - RADIUS - 0.5, CY, 0.0)
+    obs = read(Sensor("proximity", 0), [pose], wall=wall)
+    assert obs[0] == pytest.approx(1.0 - (0.5 - wall), abs=1e-6)
 
 
 def test_proximity_reads_the_closest_object():
@@ -158,6 +168,35 @@ def test_ultrasonic(d, target):
 def test_ultrasonic_out_of_range_reads_zero():
     sensor = Sensor("ultrasonic", 90)
     assert read(sensor, [me(), robot(math.pi / 2, 4.05)], [block(math.pi / 2, 4.1)])[0] == 0.0
+
+
+def test_sensor_params_default_to_the_documented_dead_zone_and_code_step():
+    assert SensorParams() == SensorParams(ultrasonic_dead_zone=0.2, colour_step=0.2)
+
+
+@pytest.mark.parametrize(("dead", "d", "value"), [(0.5, 0.3, 1.0), (0.5, 0.5, 1.0),
+                                                  (0.5, 1.0, 1.0 - 0.5 / 3.5), (0.0, 1.0, 0.75)])
+def test_ultrasonic_dead_zone_is_a_parameter(dead, d, value):
+    obs = read(Sensor("ultrasonic", 0), [me()], [block(0.0, d)],
+               params=SensorParams(ultrasonic_dead_zone=dead))
+    assert obs[0] == pytest.approx(value, abs=1e-6)
+
+
+def test_colour_step_is_a_parameter():
+    params = SensorParams(colour_step=0.1)
+    sensor = Sensor("colour_ranged", 0)
+    assert read(sensor, [me()], [block(0.0, 1.0, btype=C)], params=params)[0] == pytest.approx(0.3)
+    assert read(sensor, [me(), robot(0.0, 1.0)], params=params)[0] == pytest.approx(0.4)
+    assert read(sensor, [facing_wall(1.0)], params=params)[0] == pytest.approx(0.5)
+
+
+def test_bad_sensor_params_are_errors():
+    with pytest.raises(ValueError, match="ultrasonic_dead_zone"):
+        SensorParams(ultrasonic_dead_zone=-0.1)
+    with pytest.raises(ValueError, match="colour_step"):
+        SensorParams(colour_step=0.25)  # the wall's code would read 1.25
+    with pytest.raises(ValueError, match="must exceed its dead zone"):
+        SensorBank(Morphology("short", (Sensor("ultrasonic", 0, range=0.2),)))
 
 
 # ---------------------------------------------------------------- colour proximity
@@ -534,7 +573,7 @@ def _random_scene(rng, n_worlds=3, n_robots=15, n_blocks=15):
                  block_angle=rng.uniform(-np.pi, np.pi, (n_worlds, n_blocks)),
                  block_state=rng.integers(0, 3, (n_worlds, n_blocks)).astype(np.int8),
                  block_type=btype, block_need=btype.astype(np.int32) + 1, block_size=BLOCK,
-                 width=ARENA, height=ARENA)
+                 width=ARENA, height=ARENA, wall_inset=WALL)
 
 
 def _world(scene: Scene, b: int) -> Scene:
@@ -544,7 +583,7 @@ def _world(scene: Scene, b: int) -> Scene:
     return Scene(one(scene.robot_xy), one(scene.robot_angle), one(scene.robot_active),
                  scene.robot_radius, one(scene.block_xy), one(scene.block_angle),
                  one(scene.block_state), one(scene.block_type), one(scene.block_need),
-                 scene.block_size, scene.width, scene.height)
+                 scene.block_size, scene.width, scene.height, scene.wall_inset)
 
 
 @pytest.mark.parametrize("name", ["1", "2", "3", "4", "5", "sectors-3-r20", "sectors-10-r50"])

@@ -160,7 +160,7 @@ def _contact(lx, ly, hx, hy, radius, hs, eps):
 @numba.njit(parallel=True, cache=True, fastmath=False)
 def _cone_query_kernel(robot_xy, robot_angle, robot_active, radius,
                        block_xy, block_angle, block_state, block_type, block_need, block_size,
-                       width, height,
+                       width, height, wall_inset,
                        s_range, s_mask, s_full, s_cos_half, s_sin_half, s_axis, s_left, s_right,
                        want_contacts, contact_eps, contact_max_gap):
     n_worlds, n_robots = robot_angle.shape
@@ -185,10 +185,11 @@ def _cone_query_kernel(robot_xy, robot_angle, robot_active, radius,
     # beyond this centre distance neither a gap <= max_gap nor a front contact <= eps can occur
     contact_reach2 = (radius + block_rho + max(contact_max_gap, contact_eps)) ** 2
     robot_reach2 = (max_range + 2.0 * radius) ** 2
-    # walls as half-planes {x : n·x >= c}; arrays because parfors cannot capture nested tuples
+    # walls as half-planes {x : n·x >= c} bounded by their colliding surfaces, wall_inset inside
+    # the arena's edges; arrays because parfors cannot capture nested tuples
     wall_nx = np.array([-1.0, 1.0, 0.0, 0.0])
     wall_ny = np.array([0.0, 0.0, -1.0, 1.0])
-    wall_c = np.array([0.0, width, 0.0, height])
+    wall_c = np.array([-wall_inset, width - wall_inset, -wall_inset, height - wall_inset])
 
     for idx in prange(n_worlds * n_robots):
         b = idx // n_robots
@@ -338,7 +339,7 @@ def cone_query(robot_xy: ArrayLike, robot_angle: ArrayLike, robot_active: ArrayL
                block_size: float, width: float, height: float,
                sensor_bearing: ArrayLike, sensor_range: ArrayLike, sensor_fov: ArrayLike,
                sensor_mask: ArrayLike, contacts: tuple[float, float] | None = None,
-               ) -> tuple[np.ndarray, ...]:
+               wall_inset: float = 0.0) -> tuple[np.ndarray, ...]:
     """Closest counted object per [B,R,S] cone: (dist, kind, robots_seen, need_seen, free_seen).
 
     dist: edge distance of the closest object the sensor's mask admits, inf if none. kind:
@@ -346,6 +347,9 @@ def cone_query(robot_xy: ArrayLike, robot_angle: ArrayLike, robot_active: ArrayL
     y=0, y=height; the first wins). robots_seen / free_seen / need_seen: other active robots /
     free blocks / summed block_need of free blocks in the cone within range, whatever the mask,
     without occlusion. Inactive robots are invisible and see nothing.
+
+    The walls' surfaces lie ``wall_inset`` inside the arena's edges: pymunk walls are segments
+    along the edges, reaching their radius to either side.
 
     With ``contacts=(eps, max_gap)`` two more outputs follow, those of :func:`touching` for the
     active robots, computed in the same pass over robot–block pairs; a negative ``max_gap``
@@ -367,7 +371,7 @@ def cone_query(robot_xy: ArrayLike, robot_angle: ArrayLike, robot_active: ArrayL
     want = contacts is not None
     eps, max_gap = (float(contacts[0]), float(contacts[1])) if want else (0.0, 0.0)
     out = _cone_query_kernel(rxy, rang, ract, float(robot_radius), bxy, bang, bst, btyp, bneed,
-                             float(block_size), float(width), float(height),
+                             float(block_size), float(width), float(height), float(wall_inset),
                              srng, smask, full, np.cos(np.minimum(half, np.pi)),
                              np.sin(np.minimum(half, np.pi)), axis, left, right,
                              want, eps, max_gap)
@@ -450,7 +454,7 @@ def cone_query_reference(robot_xy: ArrayLike, robot_angle: ArrayLike, robot_acti
                          block_state: ArrayLike, block_type: ArrayLike, block_need: ArrayLike,
                          block_size: float, width: float, height: float,
                          sensor_bearing: ArrayLike, sensor_range: ArrayLike,
-                         sensor_fov: ArrayLike, sensor_mask: ArrayLike,
+                         sensor_fov: ArrayLike, sensor_mask: ArrayLike, wall_inset: float = 0.0,
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Plain-Python loop version of `cone_query` (same outputs), for tests only."""
     robot_xy, robot_angle = np.asarray(robot_xy, float), np.asarray(robot_angle, float)
@@ -479,8 +483,8 @@ def cone_query_reference(robot_xy: ArrayLike, robot_angle: ArrayLike, robot_acti
             if robot_active[b, j]:
                 objects.append((("circle", robot_xy[b, j, 0], robot_xy[b, j, 1], robot_radius),
                                 KIND_ROBOT, MASK_ROBOT, True, False, 0, j))
-        for nx, ny, c in ((-1.0, 0.0, 0.0), (1.0, 0.0, width), (0.0, -1.0, 0.0),
-                          (0.0, 1.0, height)):
+        for nx, ny, c in ((-1.0, 0.0, -wall_inset), (1.0, 0.0, width - wall_inset),
+                          (0.0, -1.0, -wall_inset), (0.0, 1.0, height - wall_inset)):
             objects.append((("halfplane", nx, ny, c), KIND_WALL, MASK_WALL, False, False, 0, -1))
         for i in range(n_robots):
             if not robot_active[b, i]:
@@ -533,7 +537,7 @@ def touching(robot_xy: ArrayLike, robot_angle: ArrayLike, robot_radius: float,
                              float(robot_radius), block_xy, block_angle, block_state,
                              np.zeros(block_state.shape, np.int8),
                              np.zeros(block_state.shape, np.int32), float(block_size), 1.0, 1.0,
-                             none, np.zeros(0, np.int32), np.zeros(0, np.bool_), none, none,
+                             0.0, none, np.zeros(0, np.int32), np.zeros(0, np.bool_), none, none,
                              np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)),
                              True, float(eps), float(max_gap))
     return out[5], out[6]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba
@@ -10,7 +11,26 @@ import numpy as np
 from swarmenv.morphologies import Morphology
 from swarmenv.sensing.geometry import cone_query
 
-__all__ = ["VALUE_FUNCTIONS", "Scene", "SensorBank"]
+__all__ = ["VALUE_FUNCTIONS", "Scene", "SensorBank", "SensorParams"]
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    """The numbers of the sensor value functions that are not a cone's range or opening."""
+
+    ultrasonic_dead_zone: float = 0.2
+    """Edge distance (m) within which the ultrasonic sensor reads 1."""
+    colour_step: float = 0.2
+    """Step between colour-ranged codes: A 1, B 2, C 3, robot 4, wall 5 steps."""
+
+    def __post_init__(self) -> None:
+        dead, step = self.ultrasonic_dead_zone, self.colour_step
+        if not (isinstance(dead, (int, float)) and math.isfinite(dead) and dead >= 0):
+            raise ValueError(f"ultrasonic_dead_zone must be a number >= 0, got {dead!r}")
+        # the wall's code, five steps, must stay a reading in [0, 1]
+        if not (isinstance(step, (int, float)) and 0 < step <= 0.2):
+            raise ValueError(f"colour_step must be in (0, 0.2], got {step!r}")
+
 
 @dataclass
 class Scene:
@@ -40,31 +60,34 @@ class Scene:
     """Arena width."""
     height: float
     """Arena height."""
+    wall_inset: float
+    """How far inside the arena's edges the walls' colliding surfaces lie (their radius)."""
 
 
-# One scalar function per sensor type, (dist, kind, robots_seen, need_seen, free_seen, range)
-# -> value; dist is inf where nothing is seen, which the clamps turn into 0. They are numba
-# functions so that one fused pass evaluates every sensor of every robot (see _values).
+# One scalar function per sensor type, (dist, kind, robots_seen, need_seen, free_seen, range,
+# param) -> value, where param is the type's SensorParams number (0 if it has none); dist is
+# inf where nothing is seen, which the clamps turn into 0. They are numba functions so that one
+# fused pass evaluates every sensor of every robot (see _values).
 @numba.njit(cache=True)
-def linear(d, kind, robots, need, free, rng):
+def linear(d, kind, robots, need, free, rng, par):
     """proximity and colour proximity: 1 − d / range."""
     return max(1.0 - d / rng, 0.0)
 
 
 @numba.njit(cache=True)
-def ultrasonic(d, kind, robots, need, free, rng):
-    """1 within 0.2 m, else 1 − (d − 0.2) / (range − 0.2)."""
-    return min(max(1.0 - (d - 0.2) / (rng - 0.2), 0.0), 1.0)
+def ultrasonic(d, kind, robots, need, free, rng, par):
+    """1 within the dead zone ``par``, else 1 − (d − par) / (range − par)."""
+    return min(max(1.0 - (d - par) / (rng - par), 0.0), 1.0)
 
 
 @numba.njit(cache=True)
-def colour_code(d, kind, robots, need, free, rng):
-    """Code of the closest object: A 0.2, B 0.4, C 0.6, robot 0.8, wall 1.0, none 0."""
-    return 0.2 * kind
+def colour_code(d, kind, robots, need, free, rng, par):
+    """Code of the closest object in steps of ``par``: A 1, B 2, C 3, robot 4, wall 5, none 0."""
+    return par * kind
 
 
 @numba.njit(cache=True)
-def camera(d, kind, robots, need, free, rng):
+def camera(d, kind, robots, need, free, rng, par):
     """Robots seen over the robots the seen free blocks need, capped at 1; 0 without a block."""
     if free == 0:
         return 0.0
@@ -72,14 +95,14 @@ def camera(d, kind, robots, need, free, rng):
 
 
 @numba.njit(cache=True)
-def construction(d, kind, robots, need, free, rng):
+def construction(d, kind, robots, need, free, rng, par):
     """1 − (d / range)² to the nearest zone block."""
     q = d / rng
     return max(1.0 - q * q, 0.0)
 
 
 @numba.njit(cache=True)
-def detector(d, kind, robots, need, free, rng):
+def detector(d, kind, robots, need, free, rng, par):
     """Sector block detector: 1 if a free block is in the sector."""
     return 1.0 if d < np.inf else 0.0
 
@@ -98,7 +121,7 @@ _CODE = {name: i for i, name in enumerate(VALUE_FUNCTIONS)}
 
 
 @numba.njit(parallel=True, cache=True)
-def _values(code, rng, enabled, active, dist, kind, robots, need, free):
+def _values(code, rng, par, enabled, active, dist, kind, robots, need, free):
     n_worlds, n_robots, n_sensors = dist.shape
     out = np.zeros((n_worlds, n_robots, n_sensors), np.float32)
     for idx in numba.prange(n_worlds * n_robots):
@@ -110,7 +133,7 @@ def _values(code, rng, enabled, active, dist, kind, robots, need, free):
             if not enabled[s]:
                 continue
             args = (dist[b, i, s], kind[b, i, s], robots[b, i, s], need[b, i, s],
-                    free[b, i, s], rng[s])
+                    free[b, i, s], rng[s], par[s])
             c = code[s]
             if c == 0 or c == 2:
                 v = linear(*args)
@@ -131,8 +154,9 @@ def _values(code, rng, enabled, active, dist, kind, robots, need, free):
 class SensorBank:
     """All sensors of a morphology, read for every robot of every world in one call."""
 
-    def __init__(self, morphology: Morphology) -> None:
+    def __init__(self, morphology: Morphology, params: SensorParams = SensorParams()) -> None:
         self.morphology = morphology
+        self.params = params
         sensors = morphology.sensors
         self.bearing = np.radians([s.bearing for s in sensors])
         self.range = np.array([s.range_m for s in sensors])
@@ -140,6 +164,12 @@ class SensorBank:
         self.mask = np.array([s.spec.sees for s in sensors], dtype=np.int32)
         self.code = np.array([_CODE[s.type] for s in sensors], dtype=np.int64)
         self.enabled = np.array(morphology.flags, dtype=bool)
+        by_type = {"ultrasonic": params.ultrasonic_dead_zone, "colour_ranged": params.colour_step}
+        self.param = np.array([by_type.get(s.type, 0.0) for s in sensors])
+        for s in sensors:
+            if s.type == "ultrasonic" and s.range_m <= params.ultrasonic_dead_zone:
+                raise ValueError(f"an ultrasonic sensor's range ({s.range_m} m) must exceed its "
+                                 f"dead zone ({params.ultrasonic_dead_zone} m)")
 
     def read(self, scene: Scene, contacts: tuple[float, float] | None = None):
         """Observations ``[B, R, n_sensors]`` as float32 in [0, 1]; disabled sensors read 0.
@@ -152,7 +182,8 @@ class SensorBank:
             scene.block_xy, scene.block_angle, scene.block_state, scene.block_type,
             scene.block_need, scene.block_size, scene.width, scene.height,
             self.bearing, self.range, self.fov, self.mask, contacts=contacts,
+            wall_inset=scene.wall_inset,
         )
-        obs = _values(self.code, self.range, self.enabled,
+        obs = _values(self.code, self.range, self.param, self.enabled,
                       np.ascontiguousarray(scene.robot_active, dtype=np.bool_), *out[:5])
         return obs if contacts is None else (obs, out[5], out[6])

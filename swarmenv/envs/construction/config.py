@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from swarmenv.envs.common import check_keys
 from swarmenv.envs.construction.schema import LEVEL3_SCHEMA, Schema, side_table
+from swarmenv.sensing.sensors import SensorParams
 from swarmenv.sim.world import RobotSpec
 
 __all__ = ["PRESETS", "ConstructionConfig", "make_config"]
@@ -22,6 +23,8 @@ class ConstructionConfig:
     """Arena width in metres."""
     height: float = 20.0
     """Arena height in metres."""
+    wall_radius: float = 0.05
+    """Radius of the wall segments along the arena's edges: their surfaces lie this far inside."""
     dt: float = 0.1
     """Seconds per environment step."""
     substeps: int = 1
@@ -82,6 +85,8 @@ class ConstructionConfig:
     """'construction' (weighted blocks in zones) or 'watson' (the minimal-sensor study)."""
     type_weights: tuple[float, float, float] = (0.3, 0.6, 1.0)
     """Fitness weight of an A, B and C block in a zone."""
+    sensing: SensorParams = field(default_factory=SensorParams)
+    """The sensors' dead zone and code step (the cones' ranges come from the morphology)."""
 
     def __post_init__(self) -> None:
         positive = ("width", "height", "dt", "robot_radius", "robot_mass", "robot_speed",
@@ -90,6 +95,12 @@ class ConstructionConfig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"config field {name!r} must be a positive number, got {value!r}")
+        if not (isinstance(self.wall_radius, (int, float)) and math.isfinite(self.wall_radius)
+                and 0 <= 2 * self.wall_radius < min(self.width, self.height)):
+            raise ValueError(f"wall_radius must be >= 0 and leave room inside the arena, "
+                             f"got {self.wall_radius!r}")
+        if not isinstance(self.sensing, SensorParams):
+            raise TypeError(f"sensing must be a SensorParams, got {type(self.sensing).__name__}")
         for name in ("substeps", "solver_iterations", "lifetime", "n_robots"):
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:

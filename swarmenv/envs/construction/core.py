@@ -43,7 +43,7 @@ class ConstructionCore:
         self.n_worlds = int(n_worlds)
         self.n_robots = config.n_robots
         self.n_blocks = config.n_blocks
-        self.sensors = SensorBank(self.morphology)
+        self.sensors = SensorBank(self.morphology, config.sensing)
         self.accepts = side_table(config.schema)
         self.robot_spec = config.robot
         self._rng = np.random.default_rng()
@@ -126,7 +126,7 @@ class ConstructionCore:
     def _build(self, layout: Layout, controls: pymunk.Space) -> World:
         cfg = self.config
         world = World(cfg.width, cfg.height, iterations=cfg.solver_iterations,
-                      control_space=controls)
+                      wall_thickness=cfg.wall_radius, control_space=controls)
         for t in layout.block_type:  # poses are set for all worlds at once afterwards
             force = (cfg.needs[t] - cfg.friction_margin) * cfg.robot_force
             world.add_block(cfg.block_size, cfg.block_mass, None, None, force,
@@ -362,7 +362,7 @@ class ConstructionCore:
         cfg = self.config
         return Scene(self.robot_xy, self.robot_angle, self.robot_active, cfg.robot_radius,
                      self.block_xy, self.block_angle, self.block_state, self.block_type,
-                     self.block_need, cfg.block_size, cfg.width, cfg.height)
+                     self.block_need, cfg.block_size, cfg.width, cfg.height, cfg.wall_radius)
 
     def observe(self) -> np.ndarray:
         """Observations ``[B, R, I]`` of the current state."""

@@ -78,8 +78,12 @@ def _place(rng: np.random.Generator, n: int, radius: float, area: tuple[float, f
 
 
 def sample_layout(config: ConstructionConfig, rng: np.random.Generator) -> Layout:
-    """A random layout for ``config``: blocks anywhere, robots in their start area."""
-    arena = (0.0, 0.0, config.width, config.height)
+    """A random layout for ``config``: blocks anywhere, robots in their start area.
+
+    Clearances are kept to the walls' colliding surfaces, ``wall_radius`` inside the edges.
+    """
+    w = config.wall_radius
+    arena = (w, w, config.width - w, config.height - w)
     centres: list[np.ndarray] = []
     radii: list[float] = []
     block_r = config.block_size * np.sqrt(0.5)
@@ -87,7 +91,9 @@ def sample_layout(config: ConstructionConfig, rng: np.random.Generator) -> Layou
     block_xy = _place(rng, len(types), block_r, arena, centres, radii,
                       config.placement_clearance, "block")
     block_angle = rng.uniform(-np.pi, np.pi, len(types))
-    robot_xy = _place(rng, config.n_robots, config.robot_radius, config.robot_area or arena,
-                      centres, radii, config.placement_clearance, "robot")
+    x0, y0, x1, y1 = config.robot_area or arena
+    area = (max(x0, arena[0]), max(y0, arena[1]), min(x1, arena[2]), min(y1, arena[3]))
+    robot_xy = _place(rng, config.n_robots, config.robot_radius, area, centres, radii,
+                      config.placement_clearance, "robot")
     robot_angle = rng.uniform(-np.pi, np.pi, config.n_robots)
     return Layout(robot_xy, robot_angle, block_xy, block_angle, types)
