@@ -7,6 +7,8 @@ import pymunk
 import pytest
 
 import swarmenv
+from swarmenv.controllers import make_baseline
+from swarmenv.envs.construction.blocks import overlap_depth
 from swarmenv.envs.construction.layout import Layout
 from swarmenv.envs.construction.schema import LEVEL3_SCHEMA, SIDES, TYPES
 from swarmenv.morphologies import Morphology, Sensor
@@ -193,6 +195,92 @@ def test_attached_robot_lets_go_after_the_timeout_and_backs_off():
     x0 = env.core.robot_xy[0, 0, 0]
     drive(env, 5)
     assert env.core.robot_xy[0, 0, 0] < x0 - 0.05  # reversing, although told to go forward
+
+
+def _stand(env, steps: int):
+    drive(env, steps, outputs=(0.5, 0.5))
+
+
+@pytest.mark.parametrize(("gap", "connects"), [(0.30, True), (0.40, False)])
+def test_connection_threshold_is_0_35_m_edge_to_edge(gap: float, connects: bool):
+    # an attached robot standing still keeps the A block's quota and the gap unchanged
+    x_j = 10.0 + 1.0 + gap
+    env = make(1, [0, 0])
+    env.reset(layouts=[layout([(x_j + 0.5 + R_ROBOT + GAP, 10.0, np.pi)],
+                              [(10.0, 10.0, 0.0, 0), (x_j, 10.0, 0.0, 0)])])
+    _stand(env, 20)
+    core = env.core
+    assert (core.block_state[0] == 2).all() == connects
+    if not connects:
+        assert core.block_attached[0, 1] == 1  # pushed by its quota: only the distance stops it
+        assert core.block_xy[0, 1, 0] == pytest.approx(x_j, abs=1e-6)
+
+
+@pytest.mark.parametrize("attach", [True, False])
+def test_a_block_pushed_by_fewer_robots_than_it_needs_never_connects(attach: bool):
+    # a C block 0.1 m right of a zone of two A blocks, and of nothing else; robots behind it
+    # drive it towards the zone: two of them never connect it, three do
+    for n, connects in ((2, False), (3, True)):
+        env = make(n, [0, 0, 2], attach=attach)
+        robots = [(12.1 + R_ROBOT + GAP, 10.0 + dy, np.pi) for dy in np.linspace(-0.35, 0.35, n)]
+        env.reset(layouts=[layout(robots, [(9.0, 10.0, 0.0, 0), (10.0, 10.0, 0.0, 0),
+                                           (11.6, 10.0, 0.0, 2)])])
+        core = env.core
+        assert core._join(0, 0, 1)
+        pushed = 0
+        for _ in range(30):
+            drive(env, 1)
+            pushed = max(pushed, core.pushers[0, 2])
+        assert (core.block_state[0, 2] == 2) == connects, f"{n} robots on a C block"
+        assert pushed == n  # every robot pushed it
+
+
+def test_a_block_is_never_frozen_onto_a_place_a_zone_block_holds():
+    # level 3: zone A (10, 10) + B (11, 10). A pushed A arrives at (11.1, 11.05): the schema
+    # refuses it on B's up side (B.up takes B, C); the fallback, the A zone block's right
+    # side, is B's own place. The block must stay free, not be frozen onto B.
+    env = make(1, [0, 0, 1], schema=LEVEL3_SCHEMA)
+    env.reset(layouts=[layout([(11.1, 11.05 + 0.5 + R_ROBOT + GAP, -np.pi / 2)],
+                              [(10.0, 10.0, 0.0, 0), (11.1, 11.05, 0.0, 0), (11.0, 10.0, 0.0, 1)])])
+    core = env.core
+    assert core._join(0, 2, 0)  # the zone: B on the A block's right side
+    _stand(env, 5)
+    assert core.block_attached[0, 1] == 1  # pushed by its quota, in reach of both zone blocks
+    assert core.block_state[0].tolist() == [2, 1, 2]
+    np.testing.assert_allclose(core.block_xy[0, 1], [11.1, 11.05], atol=1e-6)
+    assert (env.counts()[0] == [1, 1, 0]).all()
+    depth = overlap_depth(core.block_xy[0, 1], core.block_angle[0, 1], core.block_xy[0, 2],
+                          core.block_angle[0, 2], 1.0)
+    assert depth < 0.1
+
+
+def _pair_overlaps(core) -> tuple[np.ndarray, np.ndarray]:
+    """Overlap depth of every pair of present blocks [B, P] and whether both are in zones."""
+    i, j = np.triu_indices(core.n_blocks, 1)
+    xy, angle = core.block_xy, core.block_angle
+    depth = overlap_depth(xy[:, i], angle[:, i], xy[:, j], angle[:, j], core.config.block_size)
+    present = (core.block_state[:, i] > 0) & (core.block_state[:, j] > 0)
+    zone = (core.block_state[:, i] == 2) & (core.block_state[:, j] == 2)
+    return np.where(present, depth, -np.inf), zone
+
+
+def test_blocks_never_overlap_in_long_seeded_runs():
+    # level 3 (its schema refuses joins, so joins fall back to other blocks), reactive robots
+    env = swarmenv.batched_env("construction-level3", n_worlds=4, morphology=1)
+    obs = env.reset(seed=[104, 105, 106, 107])
+    ctrl = make_baseline("reactive", 1)
+    core = env.core
+    # pymunk lets resting contacts sink in by up to its collision slop; zone blocks are placed
+    # flush by the task, so they may not overlap at all
+    slop = core.io.worlds[0].space.collision_slop
+    zone_blocks = 0
+    for step in range(1000):
+        obs, *_ = env.step(ctrl.act(obs))
+        depth, zone = _pair_overlaps(core)
+        assert depth.max() <= slop + 1e-6, f"step {step}: blocks overlap by {depth.max():.3f} m"
+        assert depth[zone].max(initial=-np.inf) <= 1e-6, f"step {step}: zone blocks overlap"
+        zone_blocks = max(zone_blocks, int((core.block_state == 2).sum()))
+    assert zone_blocks >= 4  # the runs did build
 
 
 def test_walls_are_sensed_at_the_surface_pymunk_collides_with():

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-__all__ = ["LOCAL_NORMALS", "corners", "shares_side", "square_gap"]
+__all__ = ["LOCAL_NORMALS", "corners", "overlap_depth", "shares_side", "square_gap"]
 
 LOCAL_NORMALS = ((-1.0, 0.0), (1.0, 0.0), (0.0, 1.0), (0.0, -1.0))
 """Outward normal of each side (left, right, up, down) in the block's own frame."""
@@ -47,3 +48,25 @@ def shares_side(xy: np.ndarray, angle: float, other_xy: np.ndarray, size: float)
     dx, dy = np.asarray(other_xy) - np.asarray(xy)
     lateral = min(abs(c * dx + s * dy), abs(-s * dx + c * dy))
     return bool(lateral < size * (1 - 1e-6))
+
+
+def overlap_depth(xy: ArrayLike, angle: ArrayLike, other_xy: ArrayLike, other_angle: ArrayLike,
+                  size: float) -> np.ndarray:
+    """How deep squares overlap (≤ 0 when apart or flush); the arguments broadcast together.
+
+    Separating-axis test: two convex polygons overlap exactly when their projections overlap
+    on every side normal of both, and the smallest such overlap is the penetration depth.
+    """
+    xy, other_xy = np.asarray(xy, dtype=np.float64), np.asarray(other_xy, dtype=np.float64)
+    angle, other_angle = np.asarray(angle, dtype=np.float64), np.asarray(other_angle, np.float64)
+    delta = other_xy - xy
+    # the two side normals of each square, as angles along a last axis of 4
+    axes = np.stack(np.broadcast_arrays(angle, angle + np.pi / 2, other_angle,
+                                        other_angle + np.pi / 2), axis=-1)
+    centre_gap = np.abs(delta[..., :1] * np.cos(axes) + delta[..., 1:] * np.sin(axes))
+
+    def extent(phi: np.ndarray) -> np.ndarray:  # half-width of a square on each axis
+        turn = phi[..., None] - axes
+        return 0.5 * size * (np.abs(np.cos(turn)) + np.abs(np.sin(turn)))
+
+    return (extent(angle) + extent(other_angle) - centre_gap).min(axis=-1)

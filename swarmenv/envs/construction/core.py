@@ -9,7 +9,7 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
-from swarmenv.envs.construction.blocks import LOCAL_NORMALS, shares_side, square_gap
+from swarmenv.envs.construction.blocks import LOCAL_NORMALS, overlap_depth, shares_side, square_gap
 from swarmenv.envs.construction.config import ConstructionConfig
 from swarmenv.envs.construction.layout import Layout, sample_layout
 from swarmenv.envs.construction.schema import side_of, side_table
@@ -23,6 +23,8 @@ from swarmenv.sim.world import World
 __all__ = ["ConstructionCore"]
 
 FREE, ZONE = 1, 2
+_FLUSH = 1e-6
+"""Overlap (as a fraction of the block size) below which two squares count as flush, not overlapping."""
 
 
 class ConstructionCore:
@@ -316,6 +318,14 @@ class ConstructionCore:
         new_xy = xt + size * np.array([c * nx - s * ny, s * nx + c * ny])
         quarter = np.pi / 2
         new_angle = at + quarter * np.round((self.block_angle[b, j] - at) / quarter)
+        # the place must be free: when the schema refuses a zone block, the next candidate's
+        # side may be that very zone block's place, or a free block may lie across it
+        others = self.block_state[b] != 0
+        others[j] = False
+        depth = overlap_depth(new_xy, new_angle, self.block_xy[b, others],
+                              self.block_angle[b, others], size)
+        if (depth > _FLUSH * size).any():
+            return False
         neighbours = [t] + [
             z for z in np.nonzero(self.block_state[b] == ZONE)[0]
             if z != t and shares_side(new_xy, new_angle, self.block_xy[b, z], size)
