@@ -172,17 +172,42 @@ def test_fitness_and_rewards_match_hand_computed_case():
     assert (info["n_A"][0], info["n_B"][0], info["n_C"][0]) == (1, 0, 1)
 
 
-def test_watson_fitness_counts_finds_and_full_quotas():
+WATSON_SIZE, WATSON_R = 2.0, 0.5  # the watson preset's block side and robot radius
+
+
+def watson(robots, blocks):
+    """A watson world with hand-placed robots and blocks (one A, one B)."""
     env = swarmenv.batched_env("construction-watson", n_worlds=1, morphology="sectors-3-r20",
-                               n_robots=3, n_a=1, n_b=1)
-    # robot 0 touches the A block, robots 1 and 2 attach to the B block
-    size, rr = 2.0, 0.5
-    robots = [(20.0 - size / 2 - rr - GAP, 20.0, 0.0),
-              (60.0 - size / 2 - rr - GAP, 59.6, 0.0), (60.0 - size / 2 - rr - GAP, 60.4, 0.0)]
-    env.reset(layouts=[layout(robots, [(20.0, 20.0, 0.0, 0), (60.0, 60.0, 0.0, 1)])])
-    env.step(np.full((1, 3, 2), 0.5))  # stand still, touching
-    # a = min(1, 1) + min(2, 2) = 3 finds; b = both blocks had their quota: f = 5 / (2 + 3)
-    assert env.fitness()[0] == pytest.approx(1.0)
+                               n_robots=len(robots), n_a=1, n_b=1)
+    env.reset(layouts=[layout(robots, blocks)])
+    return env
+
+
+def test_watson_fitness_counts_finds_but_no_connection_of_far_apart_blocks():
+    # robot 0 attaches to the A block, robots 1 and 2 to the B block, far away
+    x_a, x_b = 20.0 - WATSON_SIZE / 2 - WATSON_R - GAP, 60.0 - WATSON_SIZE / 2 - WATSON_R - GAP
+    env = watson([(x_a, 20.0, 0.0), (x_b, 59.45, 0.0), (x_b, 60.55, 0.0)],
+                 [(20.0, 20.0, 0.0, 0), (60.0, 60.0, 0.0, 1)])
+    for _ in range(5):
+        env.step(np.full((1, 3, 2), 0.5))  # stand still, attached: both blocks have their quota
+    assert env.core.block_attached[0].tolist() == [1, 2]
+    assert (env.core.block_state[0] == 1).all()
+    # a = min(1, 1) + min(2, 2) = 3 finds; b = 0: nothing connected. f = 3 / (2 + 3)
+    assert env.fitness()[0] == pytest.approx(3 / 5)
+
+
+@pytest.mark.parametrize(("b_robots", "expected"), [(2, (3 + 2) / 5), (0, (1 + 1) / 5)])
+def test_watson_b_counts_blocks_connected_while_pushed_by_their_quota(b_robots, expected):
+    # A at (20, 20) with one robot; B 0.3 m to its right, with two robots or none. They
+    # connect at once; B counts in b only if its own two robots pushed it then.
+    x_b = 20.0 + WATSON_SIZE + 0.3
+    robots = [(20.0 - WATSON_SIZE / 2 - WATSON_R - GAP, 20.0, 0.0)]
+    robots += [(x_b + WATSON_SIZE / 2 + WATSON_R + GAP, y, np.pi) for y in (19.45, 20.55)][:b_robots]
+    env = watson(robots, [(20.0, 20.0, 0.0, 0), (x_b, 20.0, 0.0, 1)])
+    for _ in range(3):
+        env.step(np.full((1, len(robots), 2), 0.5))
+    assert (env.core.block_state[0] == 2).all()
+    assert env.fitness()[0] == pytest.approx(expected)
 
 
 def test_attached_robot_lets_go_after_the_timeout_and_backs_off():

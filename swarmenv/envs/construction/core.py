@@ -104,7 +104,7 @@ class ConstructionCore:
         self.robot_active = np.ones((b, r), dtype=bool)
         self.joints: list[dict[int, object]] = [{} for _ in range(b)]
         self.touched = np.zeros((b, r, k), dtype=bool)
-        self.ever_full = np.zeros((b, k), dtype=bool)
+        self.joined_full = np.zeros((b, k), dtype=bool)  # connected while pushed by its quota
         self.pushers = np.zeros((b, k), dtype=np.int32)
         if not cfg.attach:
             self._ids = [self._id_table(w) for w in self.io.worlds]
@@ -174,7 +174,6 @@ class ConstructionCore:
         self.t += 1
         if not self.config.attach:
             self.pushers = self._pushing(vel)
-        self.ever_full |= (self.block_state == FREE) & (self.pushers >= self.block_need)
         self._connect()
         # robots attach after the connections, from contacts found by the sensing pass
         obs = self._observe_and_attach()
@@ -355,6 +354,9 @@ class ConstructionCore:
         for k, xy, angle in ((j, new_xy, new_angle), (t, xt, at)):
             if self.block_state[b, k] != FREE:
                 continue
+            # the Watson fitness's b: a block counts if it connected while pushed by its quota
+            # (the joiner always is; a free target only if its own robots push it too)
+            self.joined_full[b, k] = self.pushers[b, k] >= self.block_need[b, k]
             for r in np.nonzero(self.robot_block[b] == k)[0]:
                 self._detach(b, r)
             world.freeze_block(k, (float(xy[0]), float(xy[1])), float(angle))
@@ -386,7 +388,7 @@ class ConstructionCore:
         """Team fitness of each world ``[B]`` (the construction or Watson formula, docs/construction.md)."""
         if self.config.fitness == "watson":
             found = np.minimum(self.touched.sum(axis=1), self.block_need).sum(axis=1)
-            connected = self.ever_full.sum(axis=1)
+            connected = self.joined_full.sum(axis=1)
             return (found + connected) / (self.n_blocks + self.block_need.sum(axis=1))
         return self.counts() @ self.weights / (self._totals @ self.weights)
 
