@@ -69,9 +69,22 @@ def test_the_presets_differ_only_in_mutation_rates():
         assert a.keys() == b.keys()
         assert {k for k in a if a[k] != b[k]} == {
             "node_add_prob", "conn_add_prob", "activation_mutate_rate", "bias_mutate_power",
-            "bias_replace_rate", "weight_mutate_power", "weight_replace_rate"}
+            "bias_replace_rate", "weight_mutate_power", "weight_replace_rate",
+            "compatibility_threshold"}
     with pytest.raises(NeatConfigError, match="unknown neat config preset 'fast'; valid: default, paper"):
         preset_path("fast")
+
+
+@pytest.mark.parametrize("coadaptive", [False, True])
+def test_the_default_preset_keeps_about_ten_percent_elites(coadaptive: bool):
+    """neat-python's elitism counts per species: the speciation threshold sets the share."""
+    for seed in (0, 1, 2):
+        c = load(coadaptive=coadaptive)
+        n = len(neat.Population(c, seed=seed).species.species)
+        assert 0.07 <= c.reproduction_config.elitism * n / c.pop_size <= 0.14, (seed, n)
+    paper = load("paper", coadaptive=coadaptive)
+    n = len(neat.Population(paper, seed=0).species.species)
+    assert paper.reproduction_config.elitism * n / paper.pop_size < 0.04  # why it changed
 
 
 def test_each_species_best_genomes_survive_unchanged():
