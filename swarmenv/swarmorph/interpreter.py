@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from swarmenv.envs.assembly.config import AssemblyConfig
+from swarmenv.swarmorph.errors import SymbolError
 from swarmenv.swarmorph.program import SLOTS, Command, Condition, If, Jump, Label, Program
 from swarmenv.swarmorph.symbols import decode, encode
 
@@ -80,7 +81,7 @@ class _Robot:
     timer: float = 0.0
     count: int = 0
     queue: list[int] = field(default_factory=list)  # symbols of the message being sent
-    inbox: list[int] = field(default_factory=list)  # symbols from the robot I grip
+    inbox: list[int] = field(default_factory=list)  # symbols from the robot I grip, this connection
     rule_id: int | None = None
     received: Program | None = None
     flags: set[str] = field(default_factory=set)
@@ -100,6 +101,9 @@ class ScriptController:
     bandwidth-limited links; received scripts are data run by the same interpreter.
     Connection slots are green LEDs at the slot's sector, robots in a structure are red,
     free robots blue. ``scripts`` is one program for every robot or one per robot.
+
+    A received frame that is no script (a wrong length, symbols that decode to nothing) is
+    dropped and the robot goes on listening; :meth:`infos` counts such frames per world.
     """
 
     def __init__(self, config: AssemblyConfig, scripts: Program | Sequence[Program], seed: int = 0,
@@ -118,6 +122,14 @@ class ScriptController:
         """Every robot starts its script anew."""
         self.rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(self.seed).spawn(n_worlds)]
         self.robots = [[_Robot(p, compile_program(p)) for p in self.scripts] for _ in range(n_worlds)]
+        self.bad_frames = np.zeros(n_worlds, dtype=np.int64)
+
+    def infos(self) -> dict[str, np.ndarray]:
+        """Per-world counts since the last reset: ``bad_frames``, received frames that
+        decoded to no script and were dropped."""
+        if self.robots is None:
+            return {"bad_frames": np.zeros(0, dtype=np.int64)}
+        return {"bad_frames": self.bad_frames.copy()}
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         if self.robots is None or len(self.robots) != obs.shape[0]:
@@ -126,14 +138,18 @@ class ScriptController:
         out[..., 11:13] = -1.0
         for b, world in enumerate(self.robots):
             for i, robot in enumerate(world):
-                out[b, i] = self._step(robot, obs[b, i], self.rngs[b])
+                out[b, i] = self._step(robot, obs[b, i], self.rngs[b], b)
         return out
 
     # ------------------------------------------------------------ the program
-    def _step(self, robot: _Robot, o: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    def _step(self, robot: _Robot, o: np.ndarray, rng: np.random.Generator, world: int) -> np.ndarray:
         action = np.zeros(13)
         action[11:13] = -1.0
-        if o[self._grip + 2] > 0:  # a symbol from the robot I grip
+        if o[self._grip] <= 0:
+            # no connection, no conversation: what the last partner sent (a rule id never
+            # read, half a frame) must not be taken for the next partner's first words
+            robot.inbox.clear()
+        elif o[self._grip + 2] > 0:  # a symbol from the robot I grip
             robot.inbox.append(int(o[self._grip + 2]) - 1)
         for _ in range(64):  # instructions that take no time, then one behaviour step
             if robot.pc >= len(robot.code):
@@ -146,7 +162,7 @@ class ScriptController:
                 self._goto(robot, robot.pc + 1 if self._holds(robot, op[1], o) else op[2])
                 continue
             cmd: Command = op[1]
-            done = self._do(robot, cmd, o, rng, action)
+            done = self._do(robot, cmd, o, rng, action, world)
             if done is None:  # the behaviour goes on next step
                 break
             if cmd.name == "ExecuteReceivedScript" and robot.received is not None:
@@ -174,7 +190,8 @@ class ScriptController:
             value = cond.name in robot.flags
         return value != cond.negated
 
-    def _do(self, robot: _Robot, cmd: Command, o: np.ndarray, rng, action: np.ndarray) -> bool | None:
+    def _do(self, robot: _Robot, cmd: Command, o: np.ndarray, rng, action: np.ndarray,
+            world: int) -> bool | None:
         """Run one step of ``cmd``: None while it goes on, True when it finished using this
         step's action, False when it finished taking no time."""
         cfg, name = self.config, cmd.name
@@ -230,8 +247,15 @@ class ScriptController:
             if len(robot.inbox) >= 2:
                 length = 32 * robot.inbox[0] + robot.inbox[1]
                 if len(robot.inbox) >= 2 + length:
-                    robot.received = decode(robot.inbox[2:2 + length])
+                    symbols = robot.inbox[2:2 + length]
                     del robot.inbox[:2 + length]
+                    try:
+                        robot.received = decode(symbols)
+                    except SymbolError:
+                        # data from another robot is no reason to stop this one, let alone
+                        # the trial: drop the frame and wait for the next
+                        self.bad_frames[world] += 1
+                        return None
                     return False
             return None
         if name == "ExecuteReceivedScript":

@@ -83,7 +83,8 @@ class AssemblyCore:
                     xy[k] = p
                     break
             else:
-                raise ValueError("no room for the robots in start_ring; widen it or use fewer robots")
+                raise ValueError(f"no room for {self.n_robots} robots {near:g} to {far:g} m from the patch "
+                                 f"(start_ring); widen it or use fewer robots")
         to_patch = np.arctan2(centre - xy[:, 1], centre - xy[:, 0])
         return xy, to_patch + cfg.heading_noise * rng.standard_normal(self.n_robots)
 
