@@ -91,12 +91,108 @@ def test_syntax_forms_parse_to_the_same_tree():
     )
 
 
-def test_else_then_if_on_a_new_line_nests():
-    chain = parse("if hole-detected then else if object-detected then Notify(); end")
-    nested = parse("if hole-detected then Connect(); else\n if object-detected then Notify(); end\nend")
+def test_else_then_if_on_a_new_line_is_else_if_and_else_semicolon_nests():
+    chain = parse("if hole-detected then Connect(); else if object-detected then Notify(); end")
     assert len(chain.body[0].branches) == 2
-    assert nested.body[0].orelse == (If(((Condition("object-detected"), (Command("Notify"),)),)),)
-    assert parse(format(nested)) == nested
+    for between in ["\n", "\n  \n\t", "  // otherwise\n  ", "\n# c\n#d\n"]:
+        text = f"if hole-detected then Connect(); else{between}if object-detected then Notify(); end"
+        assert parse(text) == chain, repr(between)
+    nested = parse("if hole-detected then Connect(); else;\n"
+                   " if object-detected then Notify(); end\n Disconnect();\nend")
+    inner = If(((Condition("object-detected"), (Command("Notify"),)),))
+    assert nested.body[0].orelse == (inner, Command("Disconnect"))
+    assert parse(format(nested)) == nested and "else;" in format(nested)
+    alone = Program((If(((Condition("hole-detected"), ()),), (inner,)),))  # not the same tree as a chain
+    assert parse(format(alone)) == alone
+    with pytest.raises(ScriptError, match=r"6:1: unexpected 'end'.*'else if' at line 2, column 1.*'else;'"):
+        parse(format(alone).replace("else;", "else"))  # a chain, and one "end" too many
+
+
+# O'Grady et al. (2009), Script 1, as printed: each branch closed by "end", the next one
+# opened by "else if" on the line after it. The "..." lines of the excerpt are left out,
+# and so are its last two lines ("# Logic for the other morphologies", "end"): that "end"
+# closes code the excerpt elides (see the next test).
+PAPER_SCRIPT_1 = """\
+Label: "PhototaxisAndLookForTasks"
+Phototaxis();
+if right-bridge-cue-detected then
+  # Retreat off the reflective material
+  Retreat();
+  # Invite new connection from the left
+  OpenConnSlot(left);
+  # Send instructions to the connected s-bot
+  SendRuleID(1);
+  # Cross bridge
+  Phototaxis();
+  # Restart script
+  Jump(PhototaxisAndLookForTasks);
+end
+else if left-bridge-cue-detected then
+  # Retreat off the reflective material
+  Retreat();
+  # Invite new connection from the left
+  OpenConnSlot(right);
+  # Rest of the code is identical to code above
+end
+else if hole-detected then
+  # Start a line morphology
+end
+else if object-detected then
+  # Start a shovel morphology
+end
+else if conn-slot-detected then
+  # Connect to a connection slot
+  Connect();
+  # Receive instructions
+  ReceiveRuleID();
+  # If a bridge is ahead
+  if receivedruleid = 1 then
+    # Phototaxis across the bridge
+    Phototaxis();
+    # Disconnect from the seed
+    Disconnect();
+    # Restart script
+    Jump(PhototaxisAndLookForTasks);
+  end
+end
+"""
+
+
+def test_the_papers_end_then_else_if_form_is_one_if():
+    program = parse(PAPER_SCRIPT_1)
+    _, _, chain = program.body
+    assert isinstance(chain, If) and chain.orelse == ()
+    assert [c.name for c, _ in chain.branches] == ["right-bridge-cue-detected", "left-bridge-cue-detected",
+                                                  "hole-detected", "object-detected", "conn-slot-detected"]
+    assert chain.branches[2][1] == chain.branches[3][1] == ()
+    connect = chain.branches[4][1]
+    assert connect[:2] == (Command("Connect"), Command("ReceiveRuleID"))
+    assert connect[2].branches[0][0] == Condition("receivedruleid", 1)
+    # the same program written with one "end" for the whole chain
+    single = re.sub(r"^end\n(?=else)", "", PAPER_SCRIPT_1, flags=re.M)
+    assert single.count("end\n") == 2 and parse(single) == program
+    # and with "end else" for a last branch
+    assert parse("if hole-detected then Notify(); end else Connect(); end") == parse(
+        "if hole-detected then Notify(); else Connect(); end")
+    assert parse(format(program)) == program
+
+
+def test_the_papers_excerpt_with_its_last_end_says_what_that_end_lacks():
+    with pytest.raises(ScriptError) as info:
+        parse(PAPER_SCRIPT_1 + "# Logic for the other morphologies\nend\n", "script1.swarmorph")
+    assert str(info.value).startswith("script1.swarmorph:44:1: unexpected 'end'")
+    assert "no if is open here" in info.value.message and "else;" not in info.value.message
+
+
+def test_end_semicolon_closes_a_nested_if_before_the_else_of_the_if_around_it():
+    nested = "if hole-detected then\n  if object-detected then Notify(); end"
+    outer_else = parse(nested + ";\nelse\n  Connect();\nend")
+    inner_else = parse(nested + "\nelse\n  Connect();\nend\nend")
+    notify, connect = (Command("Notify"),), (Command("Connect"),)
+    inner = If(((Condition("object-detected"), notify),))
+    assert outer_else == Program((If(((Condition("hole-detected"), (inner,)),), connect),))
+    assert inner_else.body[0].branches[0][1] == (If(inner.branches, connect),)
+    assert parse(format(outer_else)) == outer_else and "end;" in format(outer_else)
 
 
 def test_readme_example_parses():
@@ -126,7 +222,16 @@ MALFORMED = [
     ("if hole-detecte then end", 1, 4, "hole-detecte", "did you mean 'hole-detected'"),
     ("if receivedruleid then end", 1, 4, "receivedruleid", "= N"),
     ("if received rule id = 1 then end", 1, 13, "rule", "'then'"),
-    ("if hole-detected then end else Notify(); end", 1, 27, "else", "before the 'end'"),
+    ("if hole-detected then end; else Notify(); end", 1, 28, "else", "'end;' closes its if"),
+    ("if hole-detected then Notify(); else Connect(); end else Notify(); end", 1, 49, "end else",
+     "nothing follows an 'else' branch"),
+    ("Notify(); else Connect();", 1, 11, "else", "go on with an if"),
+    ("Notify();\nend", 2, 1, "end", "no if is open here"),
+    ("if hole-detected then\n  if object-detected then Notify(); end\nelse\n  Connect();\nend\n", 6, 1, "",
+     "the 'end else' at line 2, column 37 goes on with the if"),
+    ("if hole-detected then Connect(); else\n  if object-detected then Notify(); end\n  Notify();\nend", 4, 1,
+     "end", "write 'else;' before it"),
+    ("if hole-detected then end\nelse if\nthen end", 3, 1, "then", "a condition"),
     ("Disconnect: Retreat(5s);", 1, 11, ":", "'('"),
     ('Label: "open', 1, 8, '"open', "unterminated"),
     ("Jump(nowhere);", 1, 6, "nowhere", "unknown label"),

@@ -77,6 +77,10 @@ _CONDITION_HINT = f"a condition ({', '.join(FLAGS)}, {RULE_ID_CONDITION} = N), o
 _WHOLE_NUMBER = re.compile(r"-?[0-9]{1,9}")
 _TOKEN_AT = re.compile(r'"[^"\r\n]*|[A-Za-z0-9_.\-]+|\S')
 _KEYWORDS = frozenset({"if", "then", "else", "end", "not", "self", "Label", "Jump"})
+# Keywords the lexer joins across space, line breaks and comments (see grammar.lark).
+_JOINED = frozenset({"ELSE_IF", "END_ELSE", "END_ELSE_IF"})
+_CLAUSES = frozenset({"ELSE", "ELSE_IF", "END_ELSE", "END_ELSE_IF"})
+_COMMENT = re.compile(r"(//|#)[^\n]*")
 
 
 class _KeywordsAsWords(PostLex):
@@ -184,9 +188,63 @@ class _Builder:
             if clause.data == "elif_clause":
                 _, cond_tree, body = clause.children
                 branches.append((self.condition(cond_tree), self.block(body, depth + 1)))
-            else:
-                orelse = self.block(clause.children[0], depth + 1)
+            else:  # the ELSE or END_ELSE token, then the body
+                orelse = self.block(clause.children[-1], depth + 1)
         return self._note(If(tuple(branches), orelse), name=self.tokens[id(cond)]["name"])
+
+
+def _words(tok: Token) -> str:
+    """A token as it reads: a joined keyword ("end" newline "else") as its words, "end else"."""
+    if tok.type in _JOINED:
+        return " ".join(_COMMENT.sub(" ", str(tok)).split())
+    return str(tok)
+
+
+def _consumed(stack: list) -> list[Token]:
+    """The tokens the parser took before an error, in order (without recursion: a tree
+    of nested ifs may be deep)."""
+    out: list[Token] = []
+    todo = list(reversed(stack))
+    while todo:
+        item = todo.pop()
+        if isinstance(item, Token):
+            out.append(item)
+        elif isinstance(item, Tree):
+            todo.extend(reversed(item.children))
+    return out
+
+
+_END_SEMICOLON = re.compile(r"\bend[ \t\r\n]*;(?:[ \t\r\n]|(?://|#)[^\n]*)*\Z")
+
+
+def _hints(token_type: str, expected: set[str], stack: list, before: str) -> str:
+    """Why an 'else' or 'end' may not be where the writer thought: notes for the message;
+    ``before`` is the text up to the offending token."""
+    notes = []
+    seen = _consumed(stack)
+    if token_type in _CLAUSES and not expected & _CLAUSES:
+        if _END_SEMICOLON.search(before[-200:]):  # the parser's stack no longer holds the ';'
+            notes.append("'end;' closes its if for good; without the ';' an 'else' goes on with it")
+        else:
+            notes.append("'else' and 'else if' go on with an if, before its 'end' or right after the "
+                         "'end' of one of its branches; nothing follows an 'else' branch but 'end'")
+    if token_type == "END" and "END" not in expected:
+        notes.append("no if is open here for this 'end' to close")
+    if token_type in ("END", "$END", *_CLAUSES):
+        joined = [t for t in seen if t.type in ("END_ELSE", "END_ELSE_IF")]
+        split = [t for t in seen if t.type in ("ELSE_IF", "END_ELSE_IF")
+                 and "\n" in _COMMENT.sub("", str(t)).partition("else")[2]]  # "else" and "if" apart
+        if joined and token_type != "END":
+            t = joined[-1]
+            notes.append(f"the '{_words(t)}' at line {t.line}, column {t.column} goes on with the if "
+                         f"that 'end' is in; to close a nested if before an 'else' of the if around it, "
+                         f"write 'end;'")
+        if split and token_type == "END":
+            t = split[-1]
+            notes.append(f"the '{_words(t)}' at line {t.line}, column {t.column} is one more branch of "
+                         f"the same if, though on separate lines; to nest an if in an else block, "
+                         f"write 'else;' before it")
+    return f" ({'; '.join(notes)})" if notes else ""
 
 
 def _syntax_error(err: UnexpectedInput, text: str, filename: str) -> ScriptError:
@@ -203,15 +261,18 @@ def _syntax_error(err: UnexpectedInput, text: str, filename: str) -> ScriptError
     last = stack[-1] if stack else None
     if isinstance(last, Token) and last.type == "LPAR" and len(stack) > 1:
         want = _ARGUMENT_HINTS.get(getattr(stack[-2], "type", ""), want)
-    elif isinstance(last, Token) and last.type in ("IF", "ELSE_IF", "NOT"):
+    elif isinstance(last, Token) and last.type in ("IF", "ELSE_IF", "END_ELSE_IF", "NOT"):
         want = _CONDITION_HINT
 
     if isinstance(err, UnexpectedToken) and err.token.type == "$END":
         line, column = _end_position(text)
-        return ScriptError(f"unexpected end of input; expected {want}", filename, line, column, "")
+        hints = _hints("$END", expected, stack, text)
+        return ScriptError(f"unexpected end of input; expected {want}{hints}", filename, line, column, "")
+    hints = ""
     if isinstance(err, UnexpectedToken):
-        token = str(err.token)
+        token = _words(err.token)
         line, column = err.token.line, err.token.column
+        hints = _hints(err.token.type, expected, stack, text[: err.token.start_pos])
     else:  # UnexpectedCharacters: no token, only the place where none matched
         pos = getattr(err, "pos_in_stream", 0) or 0
         match = _TOKEN_AT.match(text, pos)
@@ -226,9 +287,7 @@ def _syntax_error(err: UnexpectedInput, text: str, filename: str) -> ScriptError
         found += f" (not a command; did you mean '{close}'?)" if close else " (not a command)"
     if token == ":" and "SEMICOLON" in expected:
         want += " (statements end with ';', not ':')"
-    if token.startswith("else") and "ELSE" not in expected:
-        want += " ('else' and 'else if' come before the 'end' of their if)"
-    return ScriptError(f"unexpected {found}; expected {want}", filename, line, column, token)
+    return ScriptError(f"unexpected {found}; expected {want}{hints}", filename, line, column, token)
 
 
 def _parse(text: str, filename: str) -> Program:

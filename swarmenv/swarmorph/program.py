@@ -149,9 +149,13 @@ def _one_line(stmt: Statement) -> str | None:
     return f"{stmt.name}({''.join(str(a) for a in stmt.args)});"
 
 
-def _block(body: tuple[Statement, ...], depth: int, out: list[str], indent: str) -> None:
+def _block(body: tuple[Statement, ...], depth: int, out: list[str], indent: str,
+           before_clause: bool = False) -> None:
+    """Print ``body``; ``before_clause`` when an ``else`` or ``else if`` of the enclosing if
+    comes next, so that a last nested if ends with "end;" (a bare "end" there would let the
+    nested if take that clause)."""
     pad = indent * depth
-    for stmt in body:
+    for k, stmt in enumerate(body):
         line = _one_line(stmt)
         if line is not None:
             out.append(pad + line)
@@ -164,12 +168,14 @@ def _block(body: tuple[Statement, ...], depth: int, out: list[str], indent: str)
         elif isinstance(stmt, If):
             for i, (cond, branch) in enumerate(stmt.branches):
                 out.append(f"{pad}{'if' if i == 0 else 'else if'} {format_condition(cond)} then")
-                _block(branch, depth + 1, out, indent)
+                last = i == len(stmt.branches) - 1 and not stmt.orelse
+                _block(branch, depth + 1, out, indent, before_clause=not last)
             if stmt.orelse:
-                # "else" alone on its line: a leading nested "if" stays a nested statement.
-                out.append(pad + "else")
+                # "else" then "if" is "else if" on any line; "else;" keeps a leading if nested
+                nested = isinstance(stmt.orelse[0], If)
+                out.append(pad + ("else;" if nested else "else"))
                 _block(stmt.orelse, depth + 1, out, indent)
-            out.append(pad + "end")
+            out.append(pad + ("end;" if before_clause and k == len(body) - 1 else "end"))
         else:
             raise TypeError(f"not a SWARMORPH statement: {stmt!r}")
 
