@@ -29,8 +29,12 @@ def welch(a, b) -> dict[str, float]:
         if a[0] == b[0]:
             return {"t": 0.0, "p": 1.0}
         return {"t": float(np.copysign(np.inf, a[0] - b[0])), "p": 0.0}
-    t, p = stats.ttest_ind(a, b, equal_var=False)
-    return {"t": float(t), "p": float(p)}
+    # Welch's formula directly: scipy's version warns of precision loss where one sample is
+    # constant, a case that is well defined (all the variance is the other sample's)
+    va, vb = a.var(ddof=1) / len(a), b.var(ddof=1) / len(b)
+    t = (a.mean() - b.mean()) / np.sqrt(va + vb)
+    df = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
+    return {"t": float(t), "p": float(2 * stats.t.sf(abs(t), df))}
 
 
 def learned(champion, reactive, alpha: float = ALPHA) -> bool | None:
