@@ -3,9 +3,12 @@
 A genome's training fitness is its mean over a few layouts drawn for its generation. The
 maximum of that over every genome of every generation is mostly luck: at level 3 the genome
 it picks scores a fraction of what it scored on its own layouts when run on new ones. Here
-the best few genomes of each generation by training fitness are re-scored on a fixed set of
-held-out layouts (never trained on, never used for the final re-evaluation), and the
-champion is the genome with the best held-out score so far.
+the best few genomes of each generation by training fitness, and the champion so far, are
+scored on that generation's held-out layouts (never trained on, apart from the final
+re-evaluation's). Each genome keeps the running mean of every held-out score it got, and the
+champion is the candidate with the best running mean. Because the champion is scored again
+every generation on new layouts, a lucky estimate regresses instead of becoming a bar that
+better genomes of later generations cannot clear.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ re-evaluation uses :data:`evolve.reevaluate.REEVALUATION_STREAM`)."""
 
 
 class ChampionSelector:
-    """Keeps the champion of a run: the best genome on the held-out layouts.
+    """Keeps the champion of a run: the best genome on held-out layouts.
 
     With ``lifetimes = 0`` there are no held-out layouts and the champion is the genome with
     the best training fitness, as in the papers. The selector is plain data and is pickled
@@ -34,33 +37,55 @@ class ChampionSelector:
     """
 
     def __init__(self, seed: int, lifetimes: int, top: int) -> None:
-        self.seeds = generation_seeds(seed, VALIDATION_STREAM, lifetimes) if lifetimes else []
+        self.seed = seed
+        self.lifetimes = lifetimes
         self.top = top
-        self.scores: dict[int, float] = {}
-        """Held-out score of every genome scored so far, by key (elites come back unchanged)."""
+        self.totals: dict[int, tuple[float, int]] = {}
+        """Sum of held-out fitness and layouts scored, by genome key."""
+        self.scored_in: dict[int, list[int]] = {}
+        """The generations whose held-out layouts scored each genome."""
         self.champion: neat.DefaultGenome | None = None
         self.generation = -1
+        """The generation in which the champion took the lead."""
         self.score = -np.inf
-        """The champion's held-out score (its training fitness without held-out layouts)."""
+        """The champion's running held-out mean (its training fitness without held-out layouts)."""
+
+    def held_out_seeds(self, generation: int) -> list[int]:
+        """The held-out layouts of one generation (none without held-out lifetimes)."""
+        if not self.lifetimes:
+            return []
+        return generation_seeds(self.seed, VALIDATION_STREAM + generation, self.lifetimes)
+
+    def mean(self, key: int) -> float:
+        """A genome's running held-out mean."""
+        total, n = self.totals[key]
+        return total / n
 
     def update(self, genomes: Sequence[neat.DefaultGenome], generation: int,
                evaluate: Callable[[list, list[int]], np.ndarray]) -> float:
-        """Consider one evaluated generation; returns its best held-out score (or training
-        fitness). ``evaluate(genomes, seeds)`` gives fitness ``[G, L]``."""
+        """Consider one evaluated generation; returns the best running held-out mean of its
+        candidates (or its best training fitness). ``evaluate(genomes, seeds)`` gives fitness
+        ``[G, L]``."""
         ranked = sorted(genomes, key=lambda g: (-g.fitness, g.key))
-        if not self.seeds:
+        if not self.lifetimes:
             best = ranked[0]
-            scored = {best.key: float(best.fitness)}
-        else:
-            chosen = ranked[:self.top]
-            new = [g for g in chosen if g.key not in self.scores]
-            if new:
-                fit = evaluate(new, self.seeds).mean(axis=1)
-                self.scores.update({g.key: float(f) for g, f in zip(new, fit, strict=True)})
-            scored = {g.key: self.scores[g.key] for g in chosen}
-        key = max(scored, key=lambda k: (scored[k], -k))
-        if scored[key] > self.score:
-            # a copy: an elite's fitness is overwritten when it is evaluated again
-            self.champion = copy.deepcopy(next(g for g in ranked if g.key == key))
-            self.generation, self.score = generation, scored[key]
-        return scored[key]
+            if best.fitness > self.score:
+                # a copy: an elite's fitness is overwritten when it is evaluated again
+                self.champion = copy.deepcopy(best)
+                self.generation, self.score = generation, float(best.fitness)
+            return float(best.fitness)
+        chosen = ranked[:self.top]
+        pool = list(chosen)
+        if self.champion is not None and self.champion.key not in {g.key for g in chosen}:
+            pool.append(self.champion)
+        fit = evaluate(pool, self.held_out_seeds(generation))
+        for g, row in zip(pool, fit, strict=True):
+            total, n = self.totals.get(g.key, (0.0, 0))
+            self.totals[g.key] = (total + float(row.sum()), n + len(row))
+            self.scored_in.setdefault(g.key, []).append(generation)
+        key = max((g.key for g in pool), key=lambda k: (self.mean(k), -k))
+        if self.champion is None or key != self.champion.key:
+            self.champion = copy.deepcopy(next(g for g in pool if g.key == key))
+            self.generation = generation
+        self.score = self.mean(key)
+        return max(self.mean(g.key) for g in chosen)

@@ -31,9 +31,11 @@ def _run_parser() -> argparse.ArgumentParser:
                    help="new layouts every generation (default), or the same ones all run as "
                         "in the papers")
     p.add_argument("--validation-lifetimes", type=int, default=20, metavar="N",
-                   help="held-out layouts the champion is chosen on (0: best training fitness)")
+                   help="held-out layouts a generation the champion is chosen on (0: best training "
+                        "fitness)")
     p.add_argument("--validation-top", type=int, default=3, metavar="K",
-                   help="best genomes of each generation scored on the held-out layouts")
+                   help="best genomes of each generation scored on its held-out layouts, with the "
+                        "champion")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=0, help="worker processes (0: all cores)")
     p.add_argument("--backend", default="processes", choices=["processes", "ray"])

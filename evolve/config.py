@@ -47,9 +47,9 @@ class EvolveConfig:
     layouts: str = "new"
     """'new': new random layouts every generation; 'fixed': the same ones all run (the papers')."""
     validation_lifetimes: int = 20
-    """Held-out layouts the champion is chosen on; 0 takes the best training fitness instead."""
+    """Held-out layouts a generation the champion is chosen on; 0 takes the best training fitness."""
     validation_top: int = 3
-    """Best genomes of each generation (by training fitness) scored on the held-out layouts."""
+    """Best genomes of a generation (by training fitness) scored on its held-out layouts."""
     seed: int = 0
     """Seed of everything random in the run."""
     workers: int = 0

@@ -148,7 +148,7 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
             write_stats(path / "stats.csv", rows)
             write_champion(path, selector.champion, neat_config, generation=selector.generation,
                            task=config.task, morphology=config.morphology,
-                           validation_fitness=selector.score if selector.seeds else None)
+                           validation_fitness=selector.score if selector.lifetimes else None)
             checkpoint.save(ckpt_dir / f"generation-{pop.generation:05d}.pkl", pop,
                             {"rows": rows, "selector": selector})
             _prune(ckpt_dir)

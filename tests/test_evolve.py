@@ -60,25 +60,27 @@ def test_a_run_writes_every_file(run_m3: Path):
 
 
 def test_the_champion_and_its_scores_are_what_an_independent_evaluation_gives(run_m3: Path):
-    from evolve.champion import ChampionSelector
+    from evolve import checkpoint
     from evolve.evaluation import Evaluator
     from evolve.loop import training_seeds
 
     run = evolve.load_run(run_m3)
     cfg, info = run.config, json.loads((run_m3 / "champion.json").read_text())
     stats = pd.read_csv(run_m3 / "stats.csv")
-    held_out = ChampionSelector(cfg.seed, cfg.validation_lifetimes, cfg.validation_top).seeds
-    assert len(held_out) == cfg.validation_lifetimes == 20
+    _, extra = checkpoint.restore(checkpoint.latest(run_m3 / "checkpoints"), run.neat_config)
+    selector = extra["selector"]
+    scored_in = selector.scored_in[run.champion.key]
+    assert scored_in[0] <= info["generation"] and len(set(scored_in)) == len(scored_in)
+    held_out = [s for gen in scored_in for s in selector.held_out_seeds(gen)]
     with Evaluator(cfg.task, cfg.morphology, cfg.robots, cfg.steps, 1) as ev:
         train, _ = ev.evaluate([run.champion], run.neat_config,
                                training_seeds(cfg, info["generation"]))
         valid, _ = ev.evaluate([run.champion], run.neat_config, held_out)
-    assert info["fitness"] == pytest.approx(train.mean())  # its own generation's layouts
+    # its training fitness in the generation it took the lead, its held-out running mean
+    assert info["fitness"] == pytest.approx(train.mean())
     assert info["validation_fitness"] == pytest.approx(valid.mean())
-    # chosen on held-out layouts: the best held-out score of any generation, and kept
     assert stats.champion_validation.iloc[-1] == pytest.approx(valid.mean())
-    assert stats.champion_validation.iloc[-1] == pytest.approx(stats.validation_best.max())
-    assert stats.champion_validation.is_monotonic_increasing
+    assert len(held_out) == 20 * len(scored_in)
 
 
 def test_same_seed_gives_the_same_run_whatever_the_worker_count(run_m3: Path, tmp_path: Path):
@@ -234,8 +236,6 @@ def test_bench_prints_both_paths():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="open: 6 default generations give a level-1 champion of "
-                   "0.440 on 20 new layouts against reactive's 0.410 (experiments/RESULTS.md)")
 def test_evolution_beats_the_reactive_baseline_on_new_level1_layouts(tmp_path: Path):
     """A small budget learns at level 1: the champion, on 20 layouts it never saw, beats the
     hand-written reactive controller on the same layouts (Welch p < 0.05), and the
