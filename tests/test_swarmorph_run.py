@@ -67,7 +67,7 @@ def test_the_command_reports_json_and_refuses_bad_scripts(tmp_path):
                          capture_output=True, text=True, timeout=300)
     result = json.loads(out.stdout.strip().splitlines()[-1])
     assert out.returncode == (0 if result["formed"] else 1)
-    assert {"formed", "seconds", "copies", "graph"} <= set(result)
+    assert {"formed", "seconds", "copies", "graph"} <= set(result) and result["bad_frames"] == 0
     assert all(len(edge) == 3 for edge in result["graph"])
     assert (tmp_path / "line.gif").read_bytes()[:3] == b"GIF"
     bad = tmp_path / "bad.swarmorph"

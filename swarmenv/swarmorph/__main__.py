@@ -102,8 +102,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     result = {"formed": trial.formed, "seconds": trial.seconds, "copies": trial.copies,
-              "graph": trial.graph, "bad_frames": trial.bad_frames, "script": args.script, "robots": args.robots, "seed": args.seed,
-              "arena": arena}
+              "graph": trial.graph, "bad_frames": trial.bad_frames, "script": args.script,
+              "robots": args.robots, "seed": args.seed, "arena": arena}
     if args.json:
         print(json.dumps(result))
     else:
