@@ -40,8 +40,8 @@ class ChampionSelector:
         self.seed = seed
         self.lifetimes = lifetimes
         self.top = top
-        self.totals: dict[int, tuple[float, int]] = {}
-        """Sum of held-out fitness and layouts scored, by genome key."""
+        self.totals: dict[int, float] = {}
+        """Sum of the held-out fitness of every layout each genome was scored on, by key."""
         self.scored_in: dict[int, list[int]] = {}
         """The generations whose held-out layouts scored each genome."""
         self.champion: neat.DefaultGenome | None = None
@@ -58,8 +58,7 @@ class ChampionSelector:
 
     def mean(self, key: int) -> float:
         """A genome's running held-out mean."""
-        total, n = self.totals[key]
-        return total / n
+        return self.totals[key] / (len(self.scored_in[key]) * self.lifetimes)
 
     def update(self, genomes: Sequence[neat.DefaultGenome], generation: int,
                evaluate: Callable[[list, list[int]], np.ndarray]) -> float:
@@ -80,8 +79,7 @@ class ChampionSelector:
             pool.append(self.champion)
         fit = evaluate(pool, self.held_out_seeds(generation))
         for g, row in zip(pool, fit, strict=True):
-            total, n = self.totals.get(g.key, (0.0, 0))
-            self.totals[g.key] = (total + float(row.sum()), n + len(row))
+            self.totals[g.key] = self.totals.get(g.key, 0.0) + float(row.sum())
             self.scored_in.setdefault(g.key, []).append(generation)
         key = max((g.key for g in pool), key=lambda k: (self.mean(k), -k))
         if self.champion is None or key != self.champion.key:

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from evolve.config import TASKS, ConfigError, EvolveConfig
+from evolve.config import LAYOUTS, TASKS, ConfigError, EvolveConfig
 
 __all__ = ["main"]
 
@@ -27,7 +27,7 @@ def _run_parser() -> argparse.ArgumentParser:
                    help="steps per lifetime (default: the task's, 1000; watson 120)")
     p.add_argument("--robots", type=int, default=None,
                    help="robots per team (default: the task's, 15; watson 30)")
-    p.add_argument("--layouts", default="new", choices=["new", "fixed"],
+    p.add_argument("--layouts", default="new", choices=LAYOUTS,
                    help="new layouts every generation (default), or the same ones all run as "
                         "in the papers")
     p.add_argument("--validation-lifetimes", type=int, default=20, metavar="N",
