@@ -1,25 +1,17 @@
 """Evaluating genomes: CPPNs to substrate weights, then all lifetimes of all genomes as one batch of worlds.
 
-The batch is split into contiguous chunks run by workers: this process (one worker), local
-worker processes, or Ray tasks. Each world depends only on its own seed and genome, so the
-result does not depend on how the batch is split.
+The batch is split into contiguous chunks run by a backend (``evolve.backends``): this
+process, local worker processes, or Ray actors. Each world depends only on its own seed and
+genome, so the result does not depend on how the batch is split or where a chunk runs.
 """
 
 from __future__ import annotations
 
-import multiprocessing as mp
-import os
-import sys
-import warnings
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
-
 import neat
 import numpy as np
 
-import swarmenv
+from evolve.backends import BACKENDS, Job, make_backend, run_job
 from hyperneat.cppn import TorchCPPN
-from hyperneat.network import SubstrateController
 from hyperneat.substrate import Substrate, SubstrateWeights
 from swarmenv.morphologies import Morphology, get
 
@@ -50,87 +42,12 @@ def generation_seeds(seed: int, generation: int, lifetimes: int) -> list[int]:
     return [int(s) & (2**63 - 1) for s in state]
 
 
-@dataclass(frozen=True)
-class Job:
-    """A chunk of worlds to run: everything a worker needs, as plain picklable data."""
-
-    env_id: str
-    """Registered env id."""
-    morphology: Morphology
-    """What the env senses."""
-    env_config: dict
-    """Config overrides of the env (robots, lifetime)."""
-    weights: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
-    """Substrate weights of the genomes this chunk uses (w_ih, b_h, w_ho, b_o)."""
-    flags: np.ndarray | None
-    """Per-genome sensor flags ``[g, I]`` or None."""
-    genome_of: np.ndarray
-    """Index into ``weights`` of each world's genome."""
-    seeds: list[int]
-    """Layout seed of each world."""
-    steps: int
-    """Steps to run."""
-
-
-def run_job(job: Job) -> tuple[np.ndarray, np.ndarray]:
-    """Run one chunk: final fitness ``[n]`` and zone counts ``[n, 3]`` of its worlds."""
-    import torch
-
-    env = swarmenv.batched_env(job.env_id, n_worlds=len(job.seeds), morphology=job.morphology,
-                               **job.env_config)
-    weights = SubstrateWeights(*(torch.from_numpy(w) for w in job.weights))
-    controller = SubstrateController(weights, job.genome_of, job.flags)
-    obs = env.reset(seed=job.seeds)
-    for _ in range(job.steps):
-        obs, *_ = env.step(controller.act(obs))
-    return env.fitness(), env.counts()
-
-
-def _spawn_safe() -> bool:
-    """Whether spawned workers can re-import ``__main__`` (not so for ``python - < script``)."""
-    main = sys.modules.get("__main__")
-    path = getattr(main, "__file__", None)
-    if path is None or os.path.exists(path):
-        return True
-    warnings.warn(f"worker processes cannot re-import the main module {path!r}; evaluating in "
-                  "this process (run a script file, or pass workers=1)", RuntimeWarning,
-                  stacklevel=3)
-    return False
-
-
-def _exit_with_parent() -> None:
-    """End this worker as soon as the process that spawned it is gone.
-
-    A parent killed with SIGKILL (``kill -9``, the OOM killer) runs no clean-up, and an idle
-    worker would wait on its task queue forever; the parent's sentinel becomes ready when it
-    dies, whatever killed it.
-    """
-    import threading
-    from multiprocessing.connection import wait
-
-    parent = mp.parent_process()
-    if parent is None:
-        return
-
-    def watch() -> None:
-        wait([parent.sentinel])
-        os._exit(1)
-
-    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
-
-
-def _worker_init() -> None:
-    _exit_with_parent()
-    # one process per core: keep each one single-threaded
-    import numba
-    import torch
-
-    numba.set_num_threads(1)
-    torch.set_num_threads(1)
-
-
 class Evaluator:
-    """Evaluates lists of genomes on a task, in this process, in worker processes or on Ray."""
+    """Evaluates lists of genomes on a task, in this process, in worker processes or on Ray.
+
+    ``workers`` is the number of worker processes (or Ray actors); 0 means every core here,
+    or every CPU of the Ray cluster.
+    """
 
     def __init__(self, task: str, morphology: str, robots: int, steps: int, workers: int = 1,
                  backend: str = "processes", threshold: float = 0.2, max_weight: float = 5.0) -> None:
@@ -140,14 +57,30 @@ class Evaluator:
         self.substrate = Substrate(self.morphology, threshold, max_weight)
         self.env_config = {"n_robots": robots, "lifetime": steps}
         self.steps = steps
-        self.workers = max(1, workers)
-        self.backend = backend
-        self._pool = None
+        if backend not in BACKENDS:
+            raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
         if backend == "ray":
             try:
                 import ray  # noqa: F401 - imported here only: Ray is an optional extra
             except ImportError as exc:
                 raise RuntimeError("the ray backend needs Ray: pip install 'swarmenv[ray]'") from exc
+        self.requested_workers = workers
+        self.backend = backend
+        self.runner = run_job
+        """What runs a chunk in a worker (replaced only to inject faults in tests)."""
+        self._backend = None
+
+    @property
+    def pool(self):
+        """The backend that runs the chunks, started on first use (Ray starts here)."""
+        if self._backend is None:
+            self._backend = make_backend(self.backend, self.requested_workers, self.runner)
+        return self._backend
+
+    @property
+    def workers(self) -> int:
+        """Chunks a batch is split into: one per worker."""
+        return self.pool.workers
 
     def weights(self, genomes: list[neat.DefaultGenome], config: neat.Config) -> SubstrateWeights:
         """Substrate weights ``[G, ...]`` of the genomes."""
@@ -179,30 +112,16 @@ class Evaluator:
                             tuple(a[used] for a in arrays),
                             None if flags is None else flags[used], local,
                             [all_seeds[i] for i in chunk], self.steps))
-        results = self._map(jobs)
+        results = self.pool.map(jobs)
         fitness = np.concatenate([r[0] for r in results]).reshape(g, lifetimes)
         counts = np.concatenate([r[1] for r in results]).reshape(g, lifetimes, 3)
         return fitness, counts
 
-    def _map(self, jobs: list[Job]) -> list[tuple[np.ndarray, np.ndarray]]:
-        if self.backend == "ray":
-            import ray
-
-            remote = ray.remote(run_job)
-            return ray.get([remote.remote(job) for job in jobs])
-        if len(jobs) == 1 or not _spawn_safe():
-            return [run_job(job) for job in jobs]
-        if self._pool is None:
-            # spawn: torch and numba thread pools do not survive fork reliably
-            self._pool = ProcessPoolExecutor(self.workers, mp.get_context("spawn"),
-                                             initializer=_worker_init)
-        return list(self._pool.map(run_job, jobs))
-
     def close(self) -> None:
-        """Stop worker processes."""
-        if self._pool is not None:
-            self._pool.shutdown(cancel_futures=True)
-            self._pool = None
+        """Stop worker processes (or Ray actors)."""
+        if self._backend is not None:
+            self._backend.close()
+            self._backend = None
 
     def __enter__(self) -> Evaluator:
         return self

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import dataclasses
 import pickle
+import random
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
@@ -120,7 +123,7 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
         pop = neat.Population(neat_config, seed=config.seed)
         rows = []
         selector = ChampionSelector(config.seed, config.validation_lifetimes, config.validation_top)
-    with Evaluator(config.task, config.morphology, config.robots, config.steps, config.n_workers,
+    with Evaluator(config.task, config.morphology, config.robots, config.steps, config.workers,
                    config.backend, config.threshold, config.max_weight) as evaluator:
         bar = tqdm(total=config.generations, initial=pop.generation, unit="gen",
                    desc=f"{config.task} m{config.morphology}", disable=not progress)
@@ -131,7 +134,8 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
             evaluated: list[neat.DefaultGenome] = []
 
             def fitness_function(genomes, neat_cfg, seeds=seeds, evaluated=evaluated):
-                fit, _ = evaluator.evaluate([g for _, g in genomes], neat_cfg, seeds)
+                with _evolution_random_kept():
+                    fit, _ = evaluator.evaluate([g for _, g in genomes], neat_cfg, seeds)
                 for (_, g), f in zip(genomes, fit.mean(axis=1), strict=True):
                     g.fitness = float(f)
                 evaluated.extend(g for _, g in genomes)
@@ -139,8 +143,9 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
             n_species = len(pop.species.species)
             pop.run(fitness_function, 1)  # evaluate, then reproduce and speciate
             values = np.array([g.fitness for g in evaluated])
-            held_out = selector.update(
-                evaluated, gen, lambda gs, s: evaluator.evaluate(gs, neat_config, s)[0])
+            with _evolution_random_kept():
+                held_out = selector.update(
+                    evaluated, gen, lambda gs, s: evaluator.evaluate(gs, neat_config, s)[0])
             rows.append({"generation": gen, "best_fitness": float(values.max()),
                          "mean_fitness": float(values.mean()), "std_fitness": float(values.std()),
                          "validation_best": held_out, "champion_validation": selector.score,
@@ -168,6 +173,17 @@ def training_seeds(config: EvolveConfig, generation: int) -> list[int]:
     ``layouts = "fixed"`` generation 0's for the whole run."""
     return generation_seeds(config.seed, 0 if config.layouts == "fixed" else generation,
                             config.lifetimes)
+
+
+@contextmanager
+def _evolution_random_kept() -> Iterator[None]:
+    """Leave Python's global ``random`` as it was: neat-python breeds from it, and whatever a
+    backend or library draws from it (Ray does) must not change the run."""
+    state = random.getstate()
+    try:
+        yield
+    finally:
+        random.setstate(state)
 
 
 def _prune(directory: Path, keep: int = 2) -> None:

@@ -80,7 +80,7 @@ def reevaluate(run, morphologies: Sequence[str | int] = ("1", "2", "3", "4", "5"
 
     frames = []
     for name in names:
-        with Evaluator(cfg.task, name, cfg.robots, steps, workers or cfg.n_workers, cfg.backend,
+        with Evaluator(cfg.task, name, cfg.robots, steps, workers or cfg.workers, cfg.backend,
                        cfg.threshold, cfg.max_weight) as ev:
             w = ev.weights([run.champion], run.neat_config)
             fit, counts = ev.evaluate_weights(w, champion_flags(run.champion, name), seeds)

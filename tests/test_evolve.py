@@ -168,6 +168,31 @@ def test_reevaluate_and_replay(run_m3: Path, tmp_path: Path):
     assert gif.read_bytes()[:6] in (b"GIF89a", b"GIF87a")
 
 
+def test_what_evaluation_does_to_global_random_does_not_change_the_run(run_m3: Path,
+                                                                      tmp_path: Path,
+                                                                      monkeypatch):
+    """neat-python breeds from Python's global ``random``; a backend or library that draws
+    from it or reseeds it (``ray.init`` does) while genomes are scored must change nothing."""
+    import random
+
+    from evolve.evaluation import Evaluator
+
+    original = Evaluator.evaluate
+
+    def evaluate(self, genomes, config, seeds):
+        random.seed(12345)
+        random.random()
+        return original(self, genomes, config, seeds)
+
+    monkeypatch.setattr(Evaluator, "evaluate", evaluate)
+    values = dict(zip(["task", "generations", "population", "lifetimes", "steps"],
+                      [TINY[1], *map(int, TINY[3::2])], strict=True))
+    run = evolve.run(evolve.EvolveConfig(morphology="3", workers=1, **values), tmp_path / "r",
+                     progress=False)
+    pd.testing.assert_frame_equal(stats_without_seconds(run_m3), stats_without_seconds(run.path))
+    assert (run_m3 / "champion.json").read_text() == (run.path / "champion.json").read_text()
+
+
 def test_the_python_api(tmp_path: Path):
     config = evolve.EvolveConfig(task="level1", morphology="4", generations=2, population=6,
                                  lifetimes=1, steps=40, workers=1)
@@ -266,9 +291,9 @@ if __name__ == "__main__":
     ev = Evaluator("level1", "3", 15, 100_000, workers=2)
     threading.Thread(target=ev.evaluate, args=(genomes, config, generation_seeds(0, 0, 1)),
                      daemon=True).start()
-    while ev._pool is None or len(ev._pool._processes) < 2:
+    while ev._backend is None or ev._backend._pool is None or len(ev._backend._pool._processes) < 2:
         threading.Event().wait(0.05)
-    print(" ".join(str(p) for p in ev._pool._processes), flush=True)
+    print(" ".join(str(p) for p in ev._backend._pool._processes), flush=True)
     sys.stdin.readline()  # the test has the pids: die as under kill -9, mid-generation
     os.kill(os.getpid(), signal.SIGKILL)
 """

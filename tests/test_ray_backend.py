@@ -1,4 +1,4 @@
-"""The Ray backend on a real local cluster gives the same evaluation as local processes."""
+"""Ray on a real local cluster: the evaluation and evolution of local processes; dead actors replaced."""
 
 from __future__ import annotations
 
@@ -10,6 +10,39 @@ ray = pytest.importorskip("ray")
 from evolve.evaluation import Evaluator, generation_seeds  # noqa: E402
 from hyperneat.neat_config import load  # noqa: E402
 from tests.test_hyperneat import evolved_genomes  # noqa: E402
+
+
+def _stats(run_dir):
+    import pandas as pd
+
+    return pd.read_csv(run_dir / "stats.csv").drop(columns="seconds")
+
+
+def test_evolution_on_ray_equals_one_process_and_resumes_identically(tmp_path):
+    """Ray is started by the run itself, as a user's run starts it (``ray.init`` reseeds
+    Python's ``random``, which neat-python breeds from), stopped after generation 1, then
+    resumed on a fresh Ray: the same stats and champion as one process."""
+    import dataclasses
+
+    import pandas as pd
+
+    import evolve
+
+    config = evolve.EvolveConfig(task="level1", morphology="3", generations=3, population=12,
+                                 lifetimes=2, steps=60, validation_lifetimes=4, workers=1)
+    local = evolve.run(config, tmp_path / "local", progress=False)
+    ray.shutdown()
+    try:
+        cut = evolve.run(dataclasses.replace(config, backend="ray", workers=2, generations=2),
+                         tmp_path / "ray", progress=False)
+        assert ray.is_initialized() and len(cut.stats) == 2
+        ray.shutdown()
+        on_ray = evolve.run(run_dir=cut.path, resume=True, generations=3, progress=False)
+    finally:
+        ray.shutdown()
+    pd.testing.assert_frame_equal(_stats(local.path), _stats(on_ray.path))
+    for name in ("champion.json", "champion.pkl"):
+        assert (local.path / name).read_bytes() == (on_ray.path / name).read_bytes(), name
 
 
 @pytest.fixture(scope="module")
@@ -30,3 +63,21 @@ def test_ray_evaluation_equals_in_process_evaluation(cluster):
     np.testing.assert_array_equal(on_ray, local)
     np.testing.assert_array_equal(counts_ray, counts)
     assert on_ray.shape == (4, 2)
+
+
+def test_a_dead_ray_actor_has_its_chunk_re_run_with_the_same_result(cluster, tmp_path):
+    from tests.test_backends import DieOnce
+
+    config = load()
+    genomes = evolved_genomes(config, 4, seed=5)
+    seeds = generation_seeds(7, 0, 2)
+    with Evaluator("level1", "3", 15, 60, workers=1) as ev:
+        expected, counts = ev.evaluate(genomes, config, seeds)
+    with Evaluator("level1", "3", 15, 60, workers=2, backend="ray") as ev:
+        ev.runner = DieOnce(tmp_path / "died")
+        pids = ev.pool.pids()
+        fitness, counts_ray = ev.evaluate(genomes, config, seeds)
+        assert (tmp_path / "died").exists() and ev.pool.restarts == 1
+        assert len(set(ev.pool.pids()) - set(pids)) == 1  # one actor replaced
+    np.testing.assert_array_equal(fitness, expected)
+    np.testing.assert_array_equal(counts_ray, counts)
