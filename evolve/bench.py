@@ -46,41 +46,47 @@ def _naive(task: str, morphology: str, robots: int, steps: int, genomes, config,
     return time.perf_counter() - t0, n_steps * robots
 
 
-def _fast(task, morphology, robots, steps, workers, genomes, config, lifetimes, seed) -> float:
-    with Evaluator(task, morphology, robots, steps, workers) as ev:
-        # warm-up: JIT caches and worker start-up are paid once a run, not a generation
-        ev.evaluate(genomes[:max(1, workers)], config, generation_seeds(seed, 0, 1))
-        t0 = time.perf_counter()
+def _fast(task, morphology, robots, steps, workers, genomes, config, lifetimes, seed,
+          backend: str = "processes") -> tuple[float, float]:
+    """Seconds of the start-up (workers, JIT caches: paid once a run) and of one generation."""
+    t0 = time.perf_counter()
+    with Evaluator(task, morphology, robots, steps, workers, backend) as ev:
+        ev.evaluate(genomes[:max(1, ev.workers)], config, generation_seeds(seed, 0, 1))
+        t1 = time.perf_counter()
         ev.evaluate(genomes, config, generation_seeds(seed, 1, lifetimes))
-        return time.perf_counter() - t0
+        return t1 - t0, time.perf_counter() - t1
 
 
 def bench(task: str = "level3", morphology: str = "1", population: int = 150, lifetimes: int = 5,
           steps: int = 100, robots: int = 15, workers: int = 0, naive_genomes: int = 3,
-          seed: int = 0) -> dict:
+          seed: int = 0, backend: str = "processes") -> dict:
     """Time both paths and return the figures (also printed as a table and a JSON line).
 
-    The fast path runs as evolution runs it, on ``workers`` processes (0: every core, the
-    default of ``python -m evolve``), and also in one process; the straightforward path is
-    one process by nature and is timed on ``naive_genomes`` lifetimes.
+    The fast path runs as evolution runs it, on ``workers`` processes or Ray actors (0: every
+    core, the default of ``python -m evolve``), and also in one process; its start-up (worker
+    processes or Ray, JIT caches) is timed apart. The straightforward path is one process by
+    nature and is timed on ``naive_genomes`` lifetimes (at least 1).
     """
     import os
 
-    workers = workers or os.cpu_count() or 1
+    if backend == "processes":
+        workers = workers or os.cpu_count() or 1
     coadaptive = get(morphology).enabled is not None
     config = load(coadaptive=coadaptive)
     genomes = _population(config, population, seed)
-    fast_s = _fast(task, morphology, robots, steps, workers, genomes, config, lifetimes, seed)
+    startup_s, fast_s = _fast(task, morphology, robots, steps, workers, genomes, config,
+                              lifetimes, seed, backend)
     one_s = fast_s if workers == 1 else _fast(task, morphology, robots, steps, 1, genomes, config,
-                                                lifetimes, seed)
+                                                lifetimes, seed)[1]
     with Evaluator(task, morphology, robots, steps, 1) as ev:
         naive_s, naive_robot_steps = _naive(task, morphology, robots, steps,
-                                            genomes[:naive_genomes], config, ev, seed)
+                                            genomes[:max(1, naive_genomes)], config, ev, seed)
     fast_robot_steps = population * lifetimes * steps * robots
     naive_rate = naive_robot_steps / naive_s
     result = {
         "task": task, "morphology": morphology, "population": population, "lifetimes": lifetimes,
-        "steps": steps, "robots": robots, "workers": workers,
+        "steps": steps, "robots": robots, "backend": backend, "workers": workers,
+        "startup_seconds": startup_s,
         "fast_seconds": fast_s,
         "fast_robot_steps_per_s": fast_robot_steps / fast_s,
         "fast_one_process_seconds": one_s,
@@ -102,5 +108,6 @@ def bench(task: str = "level3", morphology: str = "1", population: int = 150, li
           f"{result['speedup_one_process']:>8.1f}x")
     print(f"{'naive (estimated)':<24} {result['naive_generation_seconds_estimate']:>10.2f} "
           f"{naive_rate:>15.0f} {1.0:>8.1f}x   (timed on {naive_genomes} lifetimes)")
+    print(f"start-up of the fast path (workers, JIT caches; once a run): {startup_s:.2f} s")
     print(json.dumps(result))
     return result

@@ -145,13 +145,20 @@ def _cmd_bench(argv: list[str]) -> int:
     p.add_argument("--morphology", default="1")
     p.add_argument("--population", type=int, default=150)
     p.add_argument("--lifetimes", type=int, default=5)
-    p.add_argument("--steps", type=int, default=100)
+    p.add_argument("--steps", type=int, default=None, help="steps per lifetime (default 100; "
+                   "1000 with --generation)")
+    p.add_argument("--generation", action="store_true",
+                   help="time one default generation: 150 genomes x 5 lifetimes x 1000 steps")
     p.add_argument("--workers", type=int, default=0, help="fast-path processes (0: all cores)")
-    p.add_argument("--naive-genomes", type=int, default=3, help="lifetimes to time the naive path on")
+    p.add_argument("--backend", default="processes", choices=["processes", "ray"])
+    p.add_argument("--naive-genomes", type=int, default=None,
+                   help="lifetimes to time the naive path on (default 3; 1 with --generation)")
     args = p.parse_args(argv)
     EvolveConfig(task=args.task, morphology=args.morphology)  # validates both
-    bench(args.task, args.morphology, args.population, args.lifetimes, args.steps,
-          workers=args.workers, naive_genomes=args.naive_genomes)
+    steps = args.steps or (1000 if args.generation else 100)
+    naive = args.naive_genomes or (1 if args.generation else 3)
+    bench(args.task, args.morphology, args.population, args.lifetimes, steps,
+          workers=args.workers, naive_genomes=naive, backend=args.backend)
     return 0
 
 

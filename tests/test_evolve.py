@@ -253,6 +253,8 @@ def test_bench_prints_both_paths():
     result = json.loads(proc.stdout.strip().splitlines()[-1])
     # the naive path ran every step of its one lifetime, with all 15 robots
     assert result["naive_robot_steps"] == 1 * 20 * 15
+    assert result["backend"] == "processes" and result["startup_seconds"] > 0
+    assert f"{result['startup_seconds']:.2f} s" in proc.stdout  # reported apart
     rows = {line[:24].strip(): line[24:].split() for line in proc.stdout.splitlines()
             if line.startswith(("fast", "naive"))}
     assert float(rows["fast, 1 process"][0]) == pytest.approx(result["fast_seconds"], abs=0.006)
