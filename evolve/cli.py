@@ -10,7 +10,7 @@ from evolve.config import LAYOUTS, TASKS, ConfigError, EvolveConfig
 
 __all__ = ["main"]
 
-_COMMANDS = ("run", "reevaluate", "replay", "bench")
+_COMMANDS = ("run", "reevaluate", "replay", "bench", "sweep", "matrix")
 
 
 def _run_parser() -> argparse.ArgumentParser:
@@ -162,6 +162,68 @@ def _cmd_bench(argv: list[str]) -> int:
     return 0
 
 
+def _cmd_sweep(argv: list[str]) -> int:
+    from evolve.sweep import parse_seeds, sweep
+
+    p = argparse.ArgumentParser(prog="python -m evolve sweep",
+                                description="Run a grid of runs (task x morphology x seed), "
+                                            "each re-evaluated on every morphology of the grid. "
+                                            "The same command resumes a killed sweep.")
+    p.add_argument("--tasks", default="level3", help=f"comma-separated, of {', '.join(TASKS)}")
+    p.add_argument("--morphologies", default="1,2,3,4,5")
+    p.add_argument("--seeds", default="0", help="e.g. 0-4 or 0,2,5")
+    p.add_argument("--out", required=True, help="the sweep directory")
+    p.add_argument("--generations", type=int, default=None, help="default 100")
+    p.add_argument("--population", type=int, default=None, help="default 150")
+    p.add_argument("--lifetimes", type=int, default=None, help="default 5")
+    p.add_argument("--steps", type=int, default=None, help="default: the task's")
+    p.add_argument("--robots", type=int, default=None, help="default: the task's")
+    p.add_argument("--layouts", default=None, choices=LAYOUTS)
+    p.add_argument("--neat-config", default=None)
+    p.add_argument("--validation-lifetimes", type=int, default=None, help="default 20")
+    p.add_argument("--validation-top", type=int, default=None, help="default 3")
+    p.add_argument("--reevaluation-lifetimes", type=int, default=20)
+    p.add_argument("--workers", type=int, default=1, help="worker processes of each cell")
+    p.add_argument("--parallel", type=int, default=0,
+                   help="cells at once (0: as many as the cores, or Ray's CPUs, allow)")
+    p.add_argument("--backend", default="processes", choices=["processes", "ray"],
+                   help="ray: cells as Ray tasks on the cluster named by RAY_ADDRESS")
+    p.add_argument("--quiet", action="store_true")
+    args = p.parse_args(argv)
+    split = [x.strip() for x in args.tasks.split(",") if x.strip()]
+    morphs = [x.strip() for x in args.morphologies.split(",") if x.strip()]
+    out = sweep(args.out, split, morphs, parse_seeds(args.seeds), parallel=args.parallel,
+                cell_workers=args.workers, backend=args.backend,
+                reevaluation_lifetimes=args.reevaluation_lifetimes, progress=not args.quiet,
+                generations=args.generations, population=args.population,
+                lifetimes=args.lifetimes, steps=args.steps, robots=args.robots,
+                layouts=args.layouts, neat_config=args.neat_config,
+                validation_lifetimes=args.validation_lifetimes, validation_top=args.validation_top)
+    print(f"{out}: every cell finished; python -m evolve matrix {out}")
+    return 0
+
+
+def _cmd_matrix(argv: list[str]) -> int:
+    from evolve.matrix import matrix
+
+    p = argparse.ArgumentParser(prog="python -m evolve matrix",
+                                description="The re-evaluation matrix of a sweep.")
+    p.add_argument("sweep_dir")
+    args = p.parse_args(argv)
+    report = matrix(args.sweep_dir)
+    for task, info in report["tasks"].items():
+        cols = list(next(iter(info["means"].values())))
+        print(f"{task}: mean fitness, evolved on (rows) x evaluated on (columns)")
+        print(f"{'':<16}" + "".join(f" {c:>9}" for c in cols) + "  verdict")
+        for r, row in info["means"].items():
+            v = info["controllers"].get(r, {}).get("verdict", "")
+            print(f"{r:<16}" + "".join(f" {'-' if x is None else f'{x:.4f}':>9}"
+                                       for x in row.values()) + f"  {v}")
+    print(f"wrote {Path(args.sweep_dir) / 'matrix.csv'} and per task matrix-, tests-, heatmap-, "
+          "boxplot- files, matrix.json")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status (2 for bad input)."""
     from evolve.loop import RunDirError
@@ -170,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     command = argv.pop(0) if argv and argv[0] in _COMMANDS else "run"
     handler = {"run": _cmd_run, "reevaluate": _cmd_reevaluate, "replay": _cmd_replay,
-               "bench": _cmd_bench}[command]
+               "bench": _cmd_bench, "sweep": _cmd_sweep, "matrix": _cmd_matrix}[command]
     try:
         return handler(argv)
     except (ConfigError, NeatConfigError, RunDirError) as exc:

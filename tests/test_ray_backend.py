@@ -81,3 +81,52 @@ def test_a_dead_ray_actor_has_its_chunk_re_run_with_the_same_result(cluster, tmp
         assert len(set(ev.pool.pids()) - set(pids)) == 1  # one actor replaced
     np.testing.assert_array_equal(fitness, expected)
     np.testing.assert_array_equal(counts_ray, counts)
+
+
+class DieMidCell:
+    """A cell runner whose first call on one cell evolves one generation of it and then kills
+    its worker (as ``kill -9`` would): the injected fault. Every other call runs the cell."""
+
+    def __init__(self, marker, victim: str) -> None:
+        self.marker, self.victim = marker, victim
+
+    def __call__(self, out, spec, cell, workers=1):
+        import dataclasses
+        import os
+        from pathlib import Path
+
+        import evolve
+        from evolve.sweep import run_cell
+
+        if cell.name == self.victim:
+            try:
+                os.close(os.open(self.marker, os.O_CREAT | os.O_EXCL))
+            except FileExistsError:
+                pass
+            else:
+                evolve.run(dataclasses.replace(spec.config(cell, workers), generations=1),
+                           Path(out) / "cells" / cell.name, progress=False)
+                os._exit(1)
+        return run_cell(out, spec, cell, workers)
+
+
+def test_a_sweep_on_ray_equals_the_local_sweep_even_when_a_worker_dies_mid_cell(cluster,
+                                                                                tmp_path):
+    import pandas as pd
+
+    import evolve
+
+    grid = dict(tasks=["level1", "level2"], morphologies=["1", "3"], seeds=[0],
+                reevaluation_lifetimes=3, progress=False, generations=2, population=6,
+                lifetimes=1, steps=30, validation_lifetimes=2)
+    local = evolve.sweep(tmp_path / "local", parallel=1, **grid)
+    marker = tmp_path / "died"
+    on_ray = evolve.sweep(tmp_path / "ray", backend="ray",
+                          runner=DieMidCell(marker, "level2-m1-s0"), **grid)
+    assert marker.exists()  # the fault happened, and the cell was run again
+    evolve.matrix(local)
+    evolve.matrix(on_ray)
+    for cell in sorted((local / "cells").iterdir()):
+        pd.testing.assert_frame_equal(_stats(cell), _stats(on_ray / "cells" / cell.name))
+    assert (local / "matrix.csv").read_text() == (on_ray / "matrix.csv").read_text()
+    assert (local / "matrix.json").read_text() == (on_ray / "matrix.json").read_text()

@@ -1,0 +1,206 @@
+"""Sweeps and the re-evaluation matrix: a tiny grid, killed and resumed, bad input, known values."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+import evolve
+from evolve.matrix import holm, matrix
+from evolve.sweep import SweepError, parse_seeds
+
+GRID = ["--tasks", "level1,level2", "--morphologies", "1,3", "--seeds", "0"]
+BUDGET = ["--generations", "2", "--population", "6", "--lifetimes", "1", "--steps", "30",
+          "--validation-lifetimes", "2", "--reevaluation-lifetimes", "3"]
+CELLS = ["level1-m1-s0", "level1-m3-s0", "level2-m1-s0", "level2-m3-s0"]
+
+
+def cli(*args: str, check: bool = True) -> subprocess.CompletedProcess:
+    proc = subprocess.run([sys.executable, "-m", "evolve", *args], capture_output=True, text=True,
+                          timeout=600)
+    if check and proc.returncode != 0:
+        raise AssertionError(proc.stderr)
+    return proc
+
+
+@pytest.fixture(scope="module")
+def tiny_sweep(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("sweeps") / "tiny"
+    cli("sweep", *GRID, *BUDGET, "--out", str(out), "--parallel", "2", "--quiet")
+    cli("matrix", str(out))
+    return out
+
+
+def _stats(run_dir: Path) -> pd.DataFrame:
+    return pd.read_csv(run_dir / "stats.csv").drop(columns="seconds")
+
+
+def test_a_tiny_sweep_end_to_end(tiny_sweep: Path):
+    assert sorted(p.name for p in (tiny_sweep / "cells").iterdir()) == CELLS
+    for name in CELLS:
+        cell = tiny_sweep / "cells" / name
+        run = evolve.load_run(cell)
+        assert run.config.generations == 2 and run.config.population == 6
+        assert run.config.validation_lifetimes == 2 and len(run.stats) == 2
+        table = pd.read_csv(cell / "reevaluation.csv", dtype={"morphology": str})
+        assert set(table.morphology) == {"1", "3"}
+        assert set(table.controller) == {"champion", "forward", "random", "reactive"}
+        assert json.loads((cell / "cell.json").read_text())["evaluated_on"] == ["1", "3"]
+    long = pd.read_csv(tiny_sweep / "matrix.csv", dtype={"evolved_on": str, "evaluated_on": str})
+    assert list(long.columns) == ["task", "evolved_on", "evaluated_on", "seed", "mean", "sd", "n"]
+    # 2 tasks x (2 champions + 3 baselines) x 2 morphologies evaluated on x 1 seed
+    assert len(long) == 2 * 5 * 2 and (long.n == 3).all()
+    # each number is the mean of the cell's own re-evaluation lifetimes
+    table = pd.read_csv(tiny_sweep / "cells" / "level2-m3-s0" / "reevaluation.csv",
+                        dtype={"morphology": str})
+    own = table[(table.controller == "champion") & (table.morphology == "1")].fitness
+    row = long[(long.task == "level2") & (long.evolved_on == "3") & (long.evaluated_on == "1")]
+    assert row["mean"].item() == pytest.approx(own.mean())
+    report = json.loads((tiny_sweep / "matrix.json").read_text())
+    for task in ("level1", "level2"):
+        assert set(report["tasks"][task]["means"]) == {"1", "3", "forward", "random", "reactive"}
+        assert set(report["tasks"][task]["controllers"]) == {"1", "3"}
+        for name in (f"matrix-{task}.csv", f"tests-{task}.csv"):
+            assert (tiny_sweep / name).is_file()
+        for name in (f"heatmap-{task}.png", f"boxplot-{task}.png"):
+            assert (tiny_sweep / name).read_bytes()[:4] == b"\x89PNG"
+    # the same command again finds every cell finished and changes nothing
+    before = {p: p.read_bytes() for p in tiny_sweep.rglob("*") if p.is_file()}
+    cli("sweep", *GRID, *BUDGET, "--out", str(tiny_sweep), "--quiet")
+    assert {p: p.read_bytes() for p in tiny_sweep.rglob("*") if p.is_file()} == before
+
+
+KILL_MID_CELL = """
+import os, signal, sys
+import evolve.evaluation as ev
+calls = {"n": 0}
+original = ev.Evaluator.evaluate
+def evaluate(self, genomes, config, seeds):
+    calls["n"] += len(seeds) == 1  # training (1 lifetime): not held-out or re-evaluation
+    if calls["n"] == 4:  # the second cell, generation 1: die as under `kill -9`
+        os.kill(os.getpid(), signal.SIGKILL)
+    return original(self, genomes, config, seeds)
+ev.Evaluator.evaluate = evaluate
+from evolve.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_a_sweep_killed_mid_cell_resumes_to_the_uninterrupted_result(tiny_sweep: Path,
+                                                                     tmp_path: Path):
+    out = tmp_path / "killed"
+    proc = subprocess.run([sys.executable, "-c", KILL_MID_CELL, "sweep", *GRID, *BUDGET,
+                           "--out", str(out), "--parallel", "1", "--quiet"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == -9, proc.stderr
+    assert (out / "cells" / CELLS[0] / "cell.json").is_file()  # the first cell had finished
+    second = out / "cells" / CELLS[1]
+    assert not (second / "cell.json").exists() and len(pd.read_csv(second / "stats.csv")) == 1
+    cli("sweep", *GRID, *BUDGET, "--out", str(out), "--quiet")
+    cli("matrix", str(out))
+    for name in CELLS:
+        pd.testing.assert_frame_equal(_stats(tiny_sweep / "cells" / name),
+                                      _stats(out / "cells" / name))
+    assert (out / "matrix.csv").read_text() == (tiny_sweep / "matrix.csv").read_text()
+    assert (out / "matrix.json").read_text() == (tiny_sweep / "matrix.json").read_text()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--morphologies", "1,9"], "unknown morphology '9'"),
+    (["--morphologies", ","], "morphologies are empty"),
+    (["--tasks", "level7"], "unknown task(s) level7"),
+    (["--seeds", "a-b"], "bad seeds 'a-b'"),
+    (["--generations", "0"], "generations must be a positive integer"),
+])
+def test_bad_sweeps_exit_2_with_one_line(args, message, tmp_path: Path):
+    proc = cli("sweep", *GRID, *BUDGET, *args, "--out", str(tmp_path / "s"), check=False)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and message in proc.stderr
+    assert not (tmp_path / "s").exists()
+
+
+def test_an_out_holding_another_sweep_is_refused_and_left_alone(tiny_sweep: Path,
+                                                                tmp_path: Path):
+    before = {p: p.read_bytes() for p in tiny_sweep.rglob("*") if p.is_file()}
+    other = [*GRID[:-1], "1"]  # seed 1 instead of 0
+    proc = cli("sweep", *other, *BUDGET, "--out", str(tiny_sweep), check=False)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+    assert "holds a different sweep" in proc.stderr and "seeds 0" in proc.stderr
+    assert {p: p.read_bytes() for p in tiny_sweep.rglob("*") if p.is_file()} == before
+    stray = tmp_path / "stray"
+    stray.mkdir()
+    (stray / "notes.txt").write_text("mine")
+    proc = cli("sweep", *GRID, *BUDGET, "--out", str(stray), check=False)
+    assert proc.returncode == 2 and "not empty and holds no sweep" in proc.stderr
+    assert sorted(p.name for p in stray.iterdir()) == ["notes.txt"]
+    proc = cli("matrix", str(stray), check=False)
+    assert proc.returncode == 2 and "not a sweep directory" in proc.stderr
+
+
+def test_seeds_are_parsed_as_ranges_and_lists():
+    assert parse_seeds("0-4") == (0, 1, 2, 3, 4)
+    assert parse_seeds("0,2,5") == (0, 2, 5)
+    assert parse_seeds("0-2,7,1") == (0, 1, 2, 7)
+    with pytest.raises(SweepError, match="bad seeds"):
+        parse_seeds("x")
+
+
+def test_holm_matches_the_step_down_by_hand():
+    p = np.array([0.01, 0.04, 0.03, np.nan, 0.5])
+    # sorted 0.01, 0.03, 0.04, 0.5 over m = 4: 0.04, 0.09, max(0.09, 0.08), max(.., 0.5)
+    np.testing.assert_allclose(holm(p), [0.04, 0.09, 0.09, np.nan, 0.5])
+    assert holm([0.9, 0.8])[0] == 1.0
+
+
+def _hand_made_sweep(root: Path, values: dict) -> Path:
+    """A sweep directory with cells whose re-evaluation tables are written by hand."""
+    root.mkdir()
+    (root / "sweep.toml").write_text('tasks = ["level1"]\nmorphologies = ["1", "3"]\n'
+                                     'seeds = [0]\nreevaluation_lifetimes = 4\n\n[run]\n')
+    for own in ("1", "3"):
+        cell = root / "cells" / f"level1-m{own}-s0"
+        cell.mkdir(parents=True)
+        rows = []
+        for controller in ("champion", "reactive"):
+            for morph in ("1", "3"):
+                key = (own if controller == "champion" else "reactive", morph)
+                for i, f in enumerate(values[key]):
+                    rows.append({"controller": controller, "morphology": morph, "lifetime": i,
+                                 "fitness": f, "n_A": 0, "n_B": 0, "n_C": 0})
+        pd.DataFrame(rows).to_csv(cell / "reevaluation.csv", index=False)
+        (cell / "cell.json").write_text("{}")
+    return root
+
+
+def test_the_matrix_of_hand_made_cells_gives_known_means_p_values_and_verdicts(tmp_path: Path):
+    values = {("1", "1"): [0.5, 0.6, 0.55, 0.65], ("1", "3"): [0.1, 0.2, 0.15, 0.05],
+              ("3", "3"): [0.4, 0.45, 0.5, 0.42], ("3", "1"): [0.41, 0.47, 0.44, 0.5],
+              ("reactive", "1"): [0.2, 0.25, 0.3, 0.22], ("reactive", "3"): [0.5, 0.55, 0.6, 0.4]}
+    report = matrix(_hand_made_sweep(tmp_path / "hand", values))
+    info = report["tasks"]["level1"]
+    for (row, col), v in values.items():
+        assert info["means"][row][col] == pytest.approx(np.mean(v))
+    tests = pd.read_csv(tmp_path / "hand" / "tests-level1.csv", dtype={"evolved_on": str,
+                                                                     "evaluated_on": str})
+    p1 = stats.ttest_ind(values[("1", "1")], values[("1", "3")], equal_var=False).pvalue
+    p3 = stats.ttest_ind(values[("3", "3")], values[("3", "1")], equal_var=False).pvalue
+    got = tests.set_index("evolved_on")
+    assert got.loc["1", "p"] == pytest.approx(p1) and got.loc["3", "p"] == pytest.approx(p3)
+    np.testing.assert_allclose(got.loc[["1", "3"], "p_holm"], holm([p1, p3]))
+    # evolved on 1: beats reactive on 1, much worse on 3 -> not robust
+    assert info["controllers"]["1"]["verdict"] == "not robust"
+    assert info["controllers"]["1"]["worse_on"] == ["3"]
+    # evolved on 3: does not beat reactive on 3 (0.44 vs 0.51) -> no learning, whatever else
+    assert info["controllers"]["3"]["verdict"] == "no learning"
+    assert info["controllers"]["3"]["learned"] is False
+    long = pd.read_csv(tmp_path / "hand" / "matrix.csv", dtype={"evolved_on": str,
+                                                              "evaluated_on": str})
+    sd = long[(long.evolved_on == "1") & (long.evaluated_on == "3")].sd.item()
+    assert sd == pytest.approx(np.std(values[("1", "3")], ddof=1))
