@@ -10,7 +10,7 @@ from evolve.config import LAYOUTS, TASKS, ConfigError, EvolveConfig
 
 __all__ = ["main"]
 
-_COMMANDS = ("run", "reevaluate", "replay", "bench", "sweep", "matrix")
+_COMMANDS = ("run", "reevaluate", "replay", "bench", "sweep", "matrix", "damage", "anova")
 
 
 def _run_parser() -> argparse.ArgumentParser:
@@ -224,6 +224,61 @@ def _cmd_matrix(argv: list[str]) -> int:
     return 0
 
 
+def _cmd_damage(argv: list[str]) -> int:
+    from evolve.damage import damage, damage_summary, damage_sweep
+
+    p = argparse.ArgumentParser(prog="python -m evolve damage",
+                                description="Re-run a champion (or every cell of a sweep) with "
+                                            "sensors disabled, against itself intact.")
+    p.add_argument("directory", help="a run directory or a sweep directory")
+    p.add_argument("--counts", default="1,2,3", help="numbers of sensors to disable")
+    p.add_argument("--draws", type=int, default=5, help="random sensor sets per count")
+    p.add_argument("--lifetimes", type=int, default=20)
+    p.add_argument("--seed", type=int, default=0, help="seeds the draws")
+    p.add_argument("--workers", type=int, default=None)
+    args = p.parse_args(argv)
+    try:
+        counts = [int(c) for c in args.counts.split(",") if c.strip()]
+    except ValueError:
+        raise ConfigError(f"bad --counts {args.counts!r}; write them as 1,2,3") from None
+    directory = Path(args.directory)
+    if (directory / "sweep.toml").is_file():
+        table = damage_sweep(directory, counts, args.draws, args.lifetimes, args.seed,
+                             args.workers)
+        means = table.groupby(["task", "evolved_on", "disabled"])["fitness"].mean().unstack()
+        print(means.to_string(float_format=lambda x: f"{x:.4f}"))
+        print(f"wrote {directory / 'damage.csv'} and damage-<task>.csv")
+        return 0
+    info = damage_summary(damage(directory, counts, args.draws, args.lifetimes, args.seed,
+                                 args.workers))
+    print(f"{'disabled':>8} {'mean':>8} {'sd':>8} {'n':>5} {'p_holm':>8}")
+    for k, row in info["counts"].items():
+        print(f"{k:>8} {row['mean']:>8.4f} {row['sd'] or float('nan'):>8.4f} {row['n']:>5} "
+              f"{row.get('p_holm', float('nan')):>8.4g}")
+    print(f"wrote {directory / 'damage.csv'}, damage.json, damage.png")
+    return 0
+
+
+def _cmd_anova(argv: list[str]) -> int:
+    from evolve.minimal import anova
+
+    p = argparse.ArgumentParser(prog="python -m evolve anova",
+                                description="Two-way ANOVA (sensor count x range) of a sweep "
+                                            "over sectors-N-rR morphologies.")
+    p.add_argument("sweep_dir")
+    p.add_argument("--response", default="fitness", choices=["fitness", "best_fitness"],
+                   help="champion on new layouts (default) or best training fitness")
+    args = p.parse_args(argv)
+    report = anova(args.sweep_dir, args.response)
+    for task, info in report["tasks"].items():
+        print(f"{task}: {info['runs']} runs, best sensor count {info['best_sensor_count']}")
+        for term, row in (info["anova"] or {}).items():
+            print(f"  {term:<16} F = {row['F'] if row['F'] is not None else float('nan'):.3f}"
+                  f"  p = {row['p'] if row['p'] is not None else float('nan'):.4g}")
+    print(f"wrote {Path(args.sweep_dir) / 'minimal.csv'}, anova-<task>.csv, minimal.json")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status (2 for bad input)."""
     from evolve.loop import RunDirError
@@ -232,7 +287,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     command = argv.pop(0) if argv and argv[0] in _COMMANDS else "run"
     handler = {"run": _cmd_run, "reevaluate": _cmd_reevaluate, "replay": _cmd_replay,
-               "bench": _cmd_bench, "sweep": _cmd_sweep, "matrix": _cmd_matrix}[command]
+               "bench": _cmd_bench, "sweep": _cmd_sweep, "matrix": _cmd_matrix,
+               "damage": _cmd_damage, "anova": _cmd_anova}[command]
     try:
         return handler(argv)
     except (ConfigError, NeatConfigError, RunDirError) as exc:

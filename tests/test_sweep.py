@@ -204,3 +204,107 @@ def test_the_matrix_of_hand_made_cells_gives_known_means_p_values_and_verdicts(t
                                                               "evaluated_on": str})
     sd = long[(long.evolved_on == "1") & (long.evaluated_on == "3")].sd.item()
     assert sd == pytest.approx(np.std(values[("1", "3")], ddof=1))
+
+
+def test_damage_disables_sensors_as_the_env_does_and_draws_distinct_sets(tiny_sweep: Path):
+    from evolve.backends import Job, run_job
+    from evolve.damage import DAMAGE_STREAM, damage, damage_draws
+    from evolve.evaluation import Evaluator, env_morphology, generation_seeds
+
+    cell = tiny_sweep / "cells" / "level1-m3-s0"
+    run = evolve.load_run(cell)
+    table = damage(run, counts=(1, 2), draws=2, lifetimes=3, write=False)
+    assert sorted(table.groupby("disabled").draw.nunique().items()) == [(0, 1), (1, 2), (2, 2)]
+    m = env_morphology("3")
+    seeds = generation_seeds(run.config.seed, DAMAGE_STREAM, 3)
+    with Evaluator("level1", "3", run.config.robots, run.config.steps) as ev:
+        w = ev.weights([run.champion], run.neat_config)
+    arrays = tuple(t.numpy() for t in (w.w_ih, w.b_h, w.w_ho, w.b_o))
+    for _, sub in table[table.disabled > 0].groupby(["disabled", "draw"]):
+        broken = m.disabled(*sub.sensors.iloc[0].split(","))  # the env reads these as 0
+        fit, _ = run_job(Job("construction-level1", broken,
+                             {"n_robots": run.config.robots, "lifetime": run.config.steps},
+                             arrays, None, np.zeros(3, dtype=int), seeds, run.config.steps))
+        np.testing.assert_array_equal(sub.fitness.to_numpy(), fit)
+    sets = damage_draws(11, range(11), (1, 2, 3), 5, seed=0)
+    assert [len(s) for s in sets] == [1] * 5 + [2] * 5 + [3] * 5 and len(set(sets)) == 15
+    assert damage_draws(3, [0, 2], (1, 2), 5, seed=0) == [(0,), (2,), (0, 2)]  # all there are
+    with pytest.raises(ValueError, match="cannot disable 4 of 3 working sensors"):
+        damage_draws(5, [0, 1, 2], (4,), 5, seed=0)
+
+
+def test_damage_of_a_sweep_writes_its_tables_and_reads_finished_cells_back(tiny_sweep: Path,
+                                                                          tmp_path: Path):
+    import shutil
+
+    out = tmp_path / "copy"
+    shutil.copytree(tiny_sweep, out)
+    cli("damage", str(out), "--counts", "1", "--draws", "2", "--lifetimes", "3")
+    long = pd.read_csv(out / "damage.csv", dtype={"evolved_on": str}, keep_default_na=False)
+    assert len(long) == len(CELLS) * (1 + 2) * 3
+    assert set(long.task) == {"level1", "level2"} and set(long.disabled) == {0, 1}
+    means = pd.read_csv(out / "damage-level2.csv", index_col=0)
+    assert means.shape == (2, 2)
+    cell = out / "cells" / CELLS[0]
+    info = json.loads((cell / "damage.json").read_text())
+    assert set(info["counts"]) == {"0", "1"} and "p_holm" in info["counts"]["1"]
+    assert (cell / "damage.png").read_bytes()[:4] == b"\x89PNG"
+    stamp = (cell / "damage.csv").stat().st_mtime_ns
+    cli("damage", str(out), "--counts", "1", "--draws", "2", "--lifetimes", "3")
+    assert (cell / "damage.csv").stat().st_mtime_ns == stamp  # read back, not run again
+    proc = cli("damage", str(out), "--counts", "12", check=False)
+    assert proc.returncode == 2 and "cannot disable 12" in proc.stderr
+
+
+def _hand_made_minimal_sweep(root: Path, fitness: dict) -> Path:
+    root.mkdir()
+    names = sorted({m for m, _ in fitness})
+    seeds = sorted({s for _, s in fitness})
+    (root / "sweep.toml").write_text(
+        f'tasks = ["watson"]\nmorphologies = {json.dumps(names)}\nseeds = {seeds}\n'
+        'reevaluation_lifetimes = 2\n\n[run]\n')
+    for (m, s), value in fitness.items():
+        cell = root / "cells" / f"watson-m{m}-s{s}"
+        cell.mkdir(parents=True)
+        pd.DataFrame({"controller": "champion", "morphology": m, "lifetime": [0, 1],
+                      "fitness": [value - 0.01, value + 0.01], "n_A": 0, "n_B": 0,
+                      "n_C": 0}).to_csv(cell / "reevaluation.csv", index=False)
+        pd.DataFrame({"generation": [0], "best_fitness": [value + 0.2], "mean_fitness": [0.0],
+                      "std_fitness": [0.0], "validation_best": [0.0],
+                      "champion_validation": [0.0], "n_species": [1],
+                      "seconds": [1.0]}).to_csv(cell / "stats.csv", index=False)
+        (cell / "cell.json").write_text("{}")
+    return root
+
+
+def test_the_minimal_sensor_anova_matches_the_sums_of_squares_by_hand(tmp_path: Path):
+    from evolve.minimal import anova
+
+    rng = np.random.default_rng(3)
+    counts, ranges, seeds = (3, 6, 10), (20, 50), range(3)
+    effect = {3: 0.6, 6: 0.45, 10: 0.4}
+    fitness = {(f"sectors-{n}-r{r}", s): effect[n] + 0.02 * (r == 50) + rng.normal(0, 0.05)
+               for n in counts for r in ranges for s in seeds}
+    report = anova(_hand_made_minimal_sweep(tmp_path / "watson", fitness))
+    info = report["tasks"]["watson"]
+    assert info["runs"] == 18 and info["best_sensor_count"] == 3
+    # balanced two-way ANOVA by hand
+    y = {(n, r): np.array([fitness[(f"sectors-{n}-r{r}", s)] for s in seeds])
+         for n in counts for r in ranges}
+    grand = np.mean(list(y.values()))
+    a = {n: np.mean([y[(n, r)] for r in ranges]) for n in counts}
+    b = {r: np.mean([y[(n, r)] for n in counts]) for r in ranges}
+    ss_a = 6 * sum((a[n] - grand) ** 2 for n in counts)
+    ss_b = 9 * sum((b[r] - grand) ** 2 for r in ranges)
+    ss_ab = 3 * sum((y[(n, r)].mean() - a[n] - b[r] + grand) ** 2 for n in counts for r in ranges)
+    ss_e = sum(((v - v.mean()) ** 2).sum() for v in y.values())
+    ms_e = ss_e / (18 - 6)
+    assert info["anova"]["sensors"]["F"] == pytest.approx(ss_a / 2 / ms_e)
+    assert info["anova"]["range"]["F"] == pytest.approx(ss_b / 1 / ms_e)
+    assert info["anova"]["sensors:range"]["F"] == pytest.approx(ss_ab / 2 / ms_e)
+    assert info["anova"]["sensors"]["p"] == pytest.approx(
+        stats.f.sf(ss_a / 2 / ms_e, 2, 12))
+    assert info["anova"]["sensors"]["p"] < 0.001
+    table = pd.read_csv(tmp_path / "watson" / "minimal.csv")
+    assert table.best_fitness.to_numpy() == pytest.approx(table.fitness.to_numpy() + 0.2)
+    assert (tmp_path / "watson" / "minimal-watson.png").read_bytes()[:4] == b"\x89PNG"
