@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from evolve.backends import Job, WorkerLost, make_backend, run_job
+from evolve.backends import Job, Processes, WorkerLost, make_backend, run_job
 from evolve.evaluation import Evaluator, generation_seeds
 from hyperneat.neat_config import load
 from tests.test_hyperneat import evolved_genomes
@@ -64,9 +64,10 @@ def test_a_dead_worker_process_has_its_chunks_re_run_with_the_same_result(batch,
 def test_workers_that_always_die_end_in_a_clear_error(batch):
     config, genomes, seeds = batch
     with Evaluator("level1", "3", 15, 60, workers=2) as ev:
-        ev.runner = AlwaysDie()
-        with pytest.raises(WorkerLost, match="died 4 times"):
+        ev._backend = Processes(2, AlwaysDie(), retries=1)  # 3 by default; 1 is as telling
+        with pytest.raises(WorkerLost, match="died 2 times on the same chunks"):
             ev.evaluate(genomes, config, seeds)
+        assert ev.pool.restarts == 2
 
 
 def test_backends_by_name():

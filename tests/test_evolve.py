@@ -83,11 +83,7 @@ def test_the_champion_and_its_scores_are_what_an_independent_evaluation_gives(ru
     assert len(held_out) == 20 * len(scored_in)
 
 
-def test_same_seed_gives_the_same_run_whatever_the_worker_count(run_m3: Path, tmp_path: Path):
-    again = tmp_path / "again"
-    cli("--morphology", "3", *TINY, "--run-dir", str(again), "--workers", "1", "--quiet")
-    pd.testing.assert_frame_equal(stats_without_seconds(run_m3), stats_without_seconds(again))
-    assert (run_m3 / "champion.json").read_text() == (again / "champion.json").read_text()
+def test_another_seed_gives_another_run(run_m3: Path, tmp_path: Path):
     other = tmp_path / "other-seed"
     cli("--morphology", "3", *TINY, "--run-dir", str(other), "--workers", "1", "--seed", "1",
         "--quiet")
@@ -168,11 +164,11 @@ def test_reevaluate_and_replay(run_m3: Path, tmp_path: Path):
     assert gif.read_bytes()[:6] in (b"GIF89a", b"GIF87a")
 
 
-def test_what_evaluation_does_to_global_random_does_not_change_the_run(run_m3: Path,
-                                                                      tmp_path: Path,
-                                                                      monkeypatch):
-    """neat-python breeds from Python's global ``random``; a backend or library that draws
-    from it or reseeds it (``ray.init`` does) while genomes are scored must change nothing."""
+def test_same_seed_gives_the_same_run_in_one_process_whatever_evaluation_does_to_random(
+        run_m3: Path, tmp_path: Path, monkeypatch):
+    """The same run in this process (``run_m3`` ran on worker processes) while evaluation
+    draws from and reseeds Python's global ``random``, which neat-python breeds from (as
+    ``ray.init`` does): nothing changes."""
     import random
 
     from evolve.evaluation import Evaluator

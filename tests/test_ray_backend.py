@@ -52,20 +52,7 @@ def cluster():
     ray.shutdown()
 
 
-def test_ray_evaluation_equals_in_process_evaluation(cluster):
-    config = load()
-    genomes = evolved_genomes(config, 4, seed=11)
-    seeds = generation_seeds(3, 0, 2)
-    with Evaluator("level1", "3", 15, 120, workers=2, backend="ray") as ev:
-        on_ray, counts_ray = ev.evaluate(genomes, config, seeds)
-    with Evaluator("level1", "3", 15, 120, workers=1) as ev:
-        local, counts = ev.evaluate(genomes, config, seeds)
-    np.testing.assert_array_equal(on_ray, local)
-    np.testing.assert_array_equal(counts_ray, counts)
-    assert on_ray.shape == (4, 2)
-
-
-def test_a_dead_ray_actor_has_its_chunk_re_run_with_the_same_result(cluster, tmp_path):
+def test_ray_evaluation_equals_local_even_when_an_actor_dies_mid_generation(cluster, tmp_path):
     from tests.test_backends import DieOnce
 
     config = load()
