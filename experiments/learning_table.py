@@ -1,6 +1,6 @@
 """The "does it learn" table: re-evaluated champions beside the baselines on the same layouts; the mean trend.
 
-Usage: python experiments/learning_table.py RUN_DIR [RUN_DIR ...]
+Usage: python experiments/learning_table.py RUN_DIR [RUN_DIR ...] [--plot FILE.png]
 Each run must have been re-evaluated on its own morphology (``python -m evolve reevaluate RUN
 --morphologies M --lifetimes 20``). Prints a Markdown table and one JSON line.
 """
@@ -43,11 +43,48 @@ def row(path: Path) -> dict:
             "mean_trend_rho": float(rho)}
 
 
+def plot(paths: list[Path], rows: list[dict], out: Path) -> None:
+    """Left: champion and baselines per run (mean ± sd on the same layouts); right: each run's
+    population-mean curve."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (bars, curves) = plt.subplots(1, 2, figsize=(12, 4))
+    x = np.arange(len(rows))
+    names = [f"{r['task']}\nm{r['morphology']}" for r in rows]
+    bars.bar(x - 0.27, [r["champion"] for r in rows], 0.27, yerr=[r["champion_sd"] for r in rows],
+             capsize=3, color="tab:red", label="champion")
+    bars.bar(x, [r.get("reactive", np.nan) for r in rows], 0.27, color="0.45", label="reactive")
+    bars.bar(x + 0.27, [r.get("forward", np.nan) for r in rows], 0.27, color="0.75",
+             label="forward")
+    for i, r in enumerate(rows):
+        bars.text(i, r["champion"] + r["champion_sd"] + 0.01, f"p={r['p_vs_reactive']:.2g}",
+                  ha="center", fontsize=8)
+    bars.set_xticks(x, names)
+    bars.set_ylabel("fitness on 20 new layouts")
+    bars.legend(fontsize=8)
+    bars.grid(axis="y", alpha=0.3)
+    for path, r in zip(paths, rows, strict=True):
+        curves.plot(load_run(path).stats.mean_fitness, label=f"{r['task']} m{r['morphology']}")
+    curves.set_xlabel("generation")
+    curves.set_ylabel("population mean fitness")
+    curves.legend(fontsize=8)
+    curves.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out, dpi=80)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("runs", nargs="+")
+    p.add_argument("--plot", default=None, help="also draw the figure into this PNG")
     args = p.parse_args(argv)
     rows = [row(Path(r)) for r in args.runs]
+    if args.plot:
+        plot([Path(r) for r in args.runs], rows, Path(args.plot))
     print("| task | morphology | generations | champion from generation | champion (mean ± sd) | "
           "`reactive` | `forward` | `random` | Welch p vs `reactive` | population mean, first → "
           "last 3 generations | Spearman ρ (mean vs generation) |")
