@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numba
@@ -79,67 +80,6 @@ def _ray_entry(geom, px, py, dx, dy, g0, g1, g2, g3, g4):
 
 
 @numba.njit(cache=True, fastmath=False)
-def _scan_sensors(dist, kind, robots_seen, need_seen, free_seen, b, i,
-                  geom, g0, g1, g2, g3, g4, overlap, dq, ux, uy,
-                  mask_bit, obj_kind, is_robot, is_free, need,
-                  px, py, ch, sh, radius, cdx, cdy, sin_a, cos_a,
-                  s_range, s_mask, s_full, s_cos_half, s_sin_half, s_axis, s_left, s_right):
-    """Fold one object into every sensor of robot (b, i).
-
-    `dq` is the centre-to-closest-point distance, (ux, uy) the unit direction to that point in
-    the robot frame; both are computed once per robot–object pair by the caller. (cdx, cdy)
-    is the unit direction to the object's bounding circle, which subtends ±a (sin_a, cos_a;
-    cos_a = −1 when the robot is inside it) and lets most cones reject the object cheaply.
-    """
-    counted = is_robot or is_free
-    lower = max(dq - radius, 0.0)  # no point of the object is closer than this
-    for s in range(s_range.shape[0]):
-        rng = s_range[s]
-        if lower > rng:
-            continue
-        # bounding circle wholly outside the cone (|angle to axis| > half + a, half + a < π)
-        if not s_full[s] and s_cos_half[s] > -cos_a:
-            cos_lim = s_cos_half[s] * cos_a - s_sin_half[s] * sin_a
-            if cdx * s_axis[s, 0] + cdy * s_axis[s, 1] < cos_lim:
-                continue
-        visible = (s_mask[s] & mask_bit) != 0
-        # Exact cone work is only worth it if the object is counted or could become closest.
-        if not counted and not (visible and lower < dist[b, i, s]):
-            continue
-        if overlap:
-            d = 0.0
-        else:
-            # If the object's nearest point is in the cone it is the answer. Otherwise the
-            # nearest point of object∩cone lies on a boundary ray: one strictly inside the cone
-            # would be a local, hence (convex object) global, minimiser over the whole object.
-            # Cone convexity is never used, so this holds for reflex cones (fov > π) as well.
-            # cos is monotone on [0, π], so the dot test is an exact angle test for half ≤ π.
-            if s_full[s] or ux * s_axis[s, 0] + uy * s_axis[s, 1] >= s_cos_half[s]:
-                t = dq
-            else:
-                lx = ch * s_left[s, 0] - sh * s_left[s, 1]
-                ly = sh * s_left[s, 0] + ch * s_left[s, 1]
-                rx = ch * s_right[s, 0] - sh * s_right[s, 1]
-                ry = sh * s_right[s, 0] + ch * s_right[s, 1]
-                t = min(_ray_entry(geom, px, py, lx, ly, g0, g1, g2, g3, g4),
-                        _ray_entry(geom, px, py, rx, ry, g0, g1, g2, g3, g4))
-                if t == np.inf:
-                    continue
-            d = max(t - radius, 0.0)
-            if d > rng:
-                continue
-        if is_robot:
-            robots_seen[b, i, s] += 1
-        if is_free:
-            free_seen[b, i, s] += 1
-            need_seen[b, i, s] += need
-        # strict <: on ties the object scanned first (blocks, robots, walls; by index) wins
-        if visible and d < dist[b, i, s]:
-            dist[b, i, s] = d
-            kind[b, i, s] = obj_kind
-
-
-@numba.njit(cache=True, fastmath=False)
 def _contact(lx, ly, hx, hy, radius, hs, eps):
     """(gap, front side) of a robot at (lx, ly) heading (hx, hy), both in a block's frame."""
     ex = lx - min(max(lx, -hs), hs)
@@ -157,12 +97,129 @@ def _contact(lx, ly, hx, hy, radius, hs, eps):
     return gap, SIDE_UP if fy > 0.0 else SIDE_DOWN
 
 
+# Columns of the table of objects one robot may sense (see _cone_query_kernel): floats
+# g0..g4 (the shape, as _ray_entry takes it), dq, ux, uy, cdx, cdy, sin_a, cos_a (as
+# _fold_objects takes them); ints geom, overlap, mask bit, kind, is_robot, is_free, need.
+_N_FCOLS = 12
+_N_ICOLS = 7
+
+
+@numba.njit(cache=True, fastmath=False)
+def _fold_objects(dist, kind, robots_seen, need_seen, free_seen, b, i, n_objects, of, oi,
+                  px, py, ch, sh, radius,
+                  s_range, s_col, s_mask, s_full, s_cos_half, s_sin_half, s_axis, s_left, s_right):
+    """Fold the first n_objects objects of the table (of, oi) into every sensor of robot (b, i).
+
+    Per object: `dq` is the centre-to-closest-point distance, (ux, uy) the unit direction to
+    that point in the robot frame. (cdx, cdy) is the unit direction to the object's bounding
+    circle, which subtends ±a (sin_a, cos_a; cos_a = −1 when the robot is inside it) and lets
+    most cones reject the object cheaply. One call a robot, not one an object: a call passes
+    every array as a struct, which costs more than the cheap rejections it leads to.
+
+    The sensors come by decreasing range, so the first one out of range ends an object's scan;
+    sensor s writes output column s_col[s].
+    """
+    for o in range(n_objects):
+        g0 = of[o, 0]
+        g1 = of[o, 1]
+        g2 = of[o, 2]
+        g3 = of[o, 3]
+        g4 = of[o, 4]
+        dq = of[o, 5]
+        ux = of[o, 6]
+        uy = of[o, 7]
+        cdx = of[o, 8]
+        cdy = of[o, 9]
+        sin_a = of[o, 10]
+        cos_a = of[o, 11]
+        geom = oi[o, 0]
+        overlap = oi[o, 1] != 0
+        mask_bit = oi[o, 2]
+        obj_kind = oi[o, 3]
+        is_robot = oi[o, 4] != 0
+        is_free = oi[o, 5] != 0
+        need = oi[o, 6]
+        counted = is_robot or is_free
+        lower = max(dq - radius, 0.0)  # no point of the object is closer than this
+        for s in range(s_range.shape[0]):
+            rng = s_range[s]
+            if lower > rng:
+                break
+            c = s_col[s]
+            # bounding circle wholly outside the cone (|angle to axis| > half + a, half + a < π)
+            if not s_full[s] and s_cos_half[s] > -cos_a:
+                cos_lim = s_cos_half[s] * cos_a - s_sin_half[s] * sin_a
+                if cdx * s_axis[s, 0] + cdy * s_axis[s, 1] < cos_lim:
+                    continue
+            visible = (s_mask[s] & mask_bit) != 0
+            # Exact cone work is only worth it if the object is counted or could become closest.
+            if not counted and not (visible and lower < dist[b, i, c]):
+                continue
+            if overlap:
+                d = 0.0
+            else:
+                # If the object's nearest point is in the cone it is the answer. Otherwise the
+                # nearest point of object∩cone lies on a boundary ray: one strictly inside the
+                # cone would be a local, hence (convex object) global, minimiser over the whole
+                # object. Cone convexity is never used, so this holds for reflex cones (fov > π)
+                # as well. cos is monotone on [0, π], so the dot test is an exact angle test
+                # for half ≤ π.
+                if s_full[s] or ux * s_axis[s, 0] + uy * s_axis[s, 1] >= s_cos_half[s]:
+                    t = dq
+                else:
+                    lx = ch * s_left[s, 0] - sh * s_left[s, 1]
+                    ly = sh * s_left[s, 0] + ch * s_left[s, 1]
+                    rx = ch * s_right[s, 0] - sh * s_right[s, 1]
+                    ry = sh * s_right[s, 0] + ch * s_right[s, 1]
+                    t = min(_ray_entry(geom, px, py, lx, ly, g0, g1, g2, g3, g4),
+                            _ray_entry(geom, px, py, rx, ry, g0, g1, g2, g3, g4))
+                    if t == np.inf:
+                        continue
+                d = max(t - radius, 0.0)
+                if d > rng:
+                    continue
+            if is_robot:
+                robots_seen[b, i, c] += 1
+            if is_free:
+                free_seen[b, i, c] += 1
+                need_seen[b, i, c] += need
+            # strict <: on ties the object scanned first (blocks, robots, walls; by index) wins
+            if visible and d < dist[b, i, c]:
+                dist[b, i, c] = d
+                kind[b, i, c] = obj_kind
+
+
+@numba.njit(cache=True, fastmath=False)
+def _put(of, oi, n, g0, g1, g2, g3, g4, dq, ux, uy, cdx, cdy, sin_a, cos_a,
+         geom, overlap, mask_bit, obj_kind, is_robot, is_free, need):
+    """Write row n of the object table."""
+    of[n, 0] = g0
+    of[n, 1] = g1
+    of[n, 2] = g2
+    of[n, 3] = g3
+    of[n, 4] = g4
+    of[n, 5] = dq
+    of[n, 6] = ux
+    of[n, 7] = uy
+    of[n, 8] = cdx
+    of[n, 9] = cdy
+    of[n, 10] = sin_a
+    of[n, 11] = cos_a
+    oi[n, 0] = geom
+    oi[n, 1] = overlap
+    oi[n, 2] = mask_bit
+    oi[n, 3] = obj_kind
+    oi[n, 4] = is_robot
+    oi[n, 5] = is_free
+    oi[n, 6] = need
+
+
 @numba.njit(parallel=True, cache=True, fastmath=False)
 def _cone_query_kernel(robot_xy, robot_angle, robot_active, radius,
                        block_xy, block_angle, block_state, block_type, block_need, block_size,
                        width, height, wall_inset,
-                       s_range, s_mask, s_full, s_cos_half, s_sin_half, s_axis, s_left, s_right,
-                       want_contacts, contact_eps, contact_max_gap):
+                       s_range, s_col, s_mask, s_full, s_cos_half, s_sin_half, s_axis, s_left,
+                       s_right, want_contacts, contact_eps, contact_max_gap):
     n_worlds, n_robots = robot_angle.shape
     n_blocks = block_state.shape[1]
     n_sensors = s_range.shape[0]
@@ -190,120 +247,129 @@ def _cone_query_kernel(robot_xy, robot_angle, robot_active, radius,
     wall_nx = np.array([-1.0, 1.0, 0.0, 0.0])
     wall_ny = np.array([0.0, 0.0, -1.0, 1.0])
     wall_c = np.array([-wall_inset, width - wall_inset, -wall_inset, height - wall_inset])
+    n_objects = n_blocks + n_robots + 4
 
-    for idx in prange(n_worlds * n_robots):
-        b = idx // n_robots
-        i = idx - b * n_robots
-        if not robot_active[b, i]:
-            continue
-        px = robot_xy[b, i, 0]
-        py = robot_xy[b, i, 1]
-        ch = math.cos(robot_angle[b, i])
-        sh = math.sin(robot_angle[b, i])
+    # One world a task: its robots share the blocks' cos/sin, each computed by the first robot
+    # near enough to need it, and the table of the objects each robot may sense.
+    for b in prange(n_worlds):
+        block_cos = np.empty(n_blocks)
+        block_sin = np.empty(n_blocks)
+        cs_done = np.zeros(n_blocks, np.bool_)
+        of = np.empty((n_objects, _N_FCOLS))
+        oi = np.empty((n_objects, _N_ICOLS), np.int64)
+        for i in range(n_robots):
+            if not robot_active[b, i]:
+                continue
+            px = robot_xy[b, i, 0]
+            py = robot_xy[b, i, 1]
+            ch = math.cos(robot_angle[b, i])
+            sh = math.sin(robot_angle[b, i])
+            n = 0
 
-        for k in range(n_blocks):
-            st = block_state[b, k]
-            if st == 0:
-                continue
-            is_free = st == 1
-            cx = block_xy[b, k, 0]
-            cy = block_xy[b, k, 1]
-            ox = px - cx
-            oy = py - cy
-            dc2 = ox * ox + oy * oy
-            if want_contacts and dc2 <= contact_reach2:
-                cb = math.cos(block_angle[b, k])
-                sb = math.sin(block_angle[b, k])
-                g, side = _contact(cb * ox + sb * oy, -sb * ox + cb * oy, cb * ch + sb * sh,
-                                   -sb * ch + cb * sh, radius, hs, contact_eps)
-                if contact_max_gap >= 0.0:
-                    contact_gap[b, i, k] = g
-                front[b, i, k] = side
-            if not is_free and (mask_any & MASK_ZONE_BLOCK) == 0:
-                continue  # zone blocks feed no count, so only a sensor seeing them needs them
-            if dc2 > block_reach2:
-                continue
-            dc = math.sqrt(dc2)
-            cdx = 0.0
-            cdy = 0.0
-            sin_a = 0.0
-            cos_a = -1.0
-            if dc > block_rho:
-                cdx = -(ch * ox + sh * oy) / dc
-                cdy = -(-sh * ox + ch * oy) / dc
-                sin_a = block_rho / dc
-                cos_a = math.sqrt(1.0 - sin_a * sin_a)
-            cb = math.cos(block_angle[b, k])
-            sb = math.sin(block_angle[b, k])
-            lx = cb * ox + sb * oy
-            ly = -sb * ox + cb * oy
-            qx = min(max(lx, -hs), hs)
-            qy = min(max(ly, -hs), hs)
-            vx = qx - lx
-            vy = qy - ly
-            dq = math.sqrt(vx * vx + vy * vy)
-            overlap = dq == 0.0
-            ux = 0.0
-            uy = 0.0
-            if not overlap:
-                # block frame -> robot frame is a rotation by (block_angle - heading)
-                cr = cb * ch + sb * sh
-                sr = sb * ch - cb * sh
-                ux = (cr * vx - sr * vy) / dq
-                uy = (sr * vx + cr * vy) / dq
-            bit = MASK_FREE_BLOCK if is_free else MASK_ZONE_BLOCK
-            _scan_sensors(dist, kind, robots_seen, need_seen, free_seen, b, i,
-                          _GEOM_SQUARE, cx, cy, hs, cb, sb, overlap, dq, ux, uy,
-                          bit, KIND_BLOCK_A + block_type[b, k], False, is_free, block_need[b, k],
-                          px, py, ch, sh, radius, cdx, cdy, sin_a, cos_a,
-                          s_range, s_mask, s_full, s_cos_half, s_sin_half, s_axis, s_left, s_right)
+            for k in range(n_blocks):
+                st = block_state[b, k]
+                if st == 0:
+                    continue
+                is_free = st == 1
+                cx = block_xy[b, k, 0]
+                cy = block_xy[b, k, 1]
+                ox = px - cx
+                oy = py - cy
+                dc2 = ox * ox + oy * oy
+                near = want_contacts and dc2 <= contact_reach2
+                # zone blocks feed no count, so only a sensor seeing them needs them
+                seen = (is_free or (mask_any & MASK_ZONE_BLOCK) != 0) and dc2 <= block_reach2
+                if not (near or seen):
+                    continue
+                if not cs_done[k]:
+                    cs_done[k] = True
+                    block_cos[k] = math.cos(block_angle[b, k])
+                    block_sin[k] = math.sin(block_angle[b, k])
+                cb = block_cos[k]
+                sb = block_sin[k]
+                if near:
+                    g, side = _contact(cb * ox + sb * oy, -sb * ox + cb * oy, cb * ch + sb * sh,
+                                       -sb * ch + cb * sh, radius, hs, contact_eps)
+                    if contact_max_gap >= 0.0:
+                        contact_gap[b, i, k] = g
+                    front[b, i, k] = side
+                if not seen:
+                    continue
+                dc = math.sqrt(dc2)
+                cdx = 0.0
+                cdy = 0.0
+                sin_a = 0.0
+                cos_a = -1.0
+                if dc > block_rho:
+                    cdx = -(ch * ox + sh * oy) / dc
+                    cdy = -(-sh * ox + ch * oy) / dc
+                    sin_a = block_rho / dc
+                    cos_a = math.sqrt(1.0 - sin_a * sin_a)
+                lx = cb * ox + sb * oy
+                ly = -sb * ox + cb * oy
+                qx = min(max(lx, -hs), hs)
+                qy = min(max(ly, -hs), hs)
+                vx = qx - lx
+                vy = qy - ly
+                dq = math.sqrt(vx * vx + vy * vy)
+                overlap = dq == 0.0
+                ux = 0.0
+                uy = 0.0
+                if not overlap:
+                    # block frame -> robot frame is a rotation by (block_angle - heading)
+                    cr = cb * ch + sb * sh
+                    sr = sb * ch - cb * sh
+                    ux = (cr * vx - sr * vy) / dq
+                    uy = (sr * vx + cr * vy) / dq
+                bit = MASK_FREE_BLOCK if is_free else MASK_ZONE_BLOCK
+                _put(of, oi, n, cx, cy, hs, cb, sb, dq, ux, uy, cdx, cdy, sin_a, cos_a,
+                     _GEOM_SQUARE, overlap, bit, KIND_BLOCK_A + block_type[b, k], False, is_free,
+                     block_need[b, k])
+                n += 1
 
-        for j in range(n_robots):
-            if j == i or not robot_active[b, j]:
-                continue
-            cx = robot_xy[b, j, 0]
-            cy = robot_xy[b, j, 1]
-            mx = cx - px
-            my = cy - py
-            dc2 = mx * mx + my * my
-            if dc2 > robot_reach2:
-                continue
-            dc = math.sqrt(dc2)
-            overlap = dc <= radius
-            ux = 0.0
-            uy = 0.0
-            dq = 0.0
-            sin_a = 0.0
-            cos_a = -1.0
-            if not overlap:
-                dq = dc - radius
-                ux = (ch * mx + sh * my) / dc
-                uy = (-sh * mx + ch * my) / dc
-                sin_a = radius / dc
-                cos_a = math.sqrt(1.0 - sin_a * sin_a)
-            _scan_sensors(dist, kind, robots_seen, need_seen, free_seen, b, i,
-                          _GEOM_CIRCLE, cx, cy, radius, 0.0, 0.0, overlap, dq, ux, uy,
-                          MASK_ROBOT, KIND_ROBOT, True, False, 0,
-                          px, py, ch, sh, radius, ux, uy, sin_a, cos_a,
-                          s_range, s_mask, s_full, s_cos_half, s_sin_half, s_axis, s_left, s_right)
+            for j in range(n_robots):
+                if j == i or not robot_active[b, j]:
+                    continue
+                cx = robot_xy[b, j, 0]
+                cy = robot_xy[b, j, 1]
+                mx = cx - px
+                my = cy - py
+                dc2 = mx * mx + my * my
+                if dc2 > robot_reach2:
+                    continue
+                dc = math.sqrt(dc2)
+                overlap = dc <= radius
+                ux = 0.0
+                uy = 0.0
+                dq = 0.0
+                sin_a = 0.0
+                cos_a = -1.0
+                if not overlap:
+                    dq = dc - radius
+                    ux = (ch * mx + sh * my) / dc
+                    uy = (-sh * mx + ch * my) / dc
+                    sin_a = radius / dc
+                    cos_a = math.sqrt(1.0 - sin_a * sin_a)
+                _put(of, oi, n, cx, cy, radius, 0.0, 0.0, dq, ux, uy, ux, uy, sin_a, cos_a,
+                     _GEOM_CIRCLE, overlap, MASK_ROBOT, KIND_ROBOT, True, False, 0)
+                n += 1
 
-        if (mask_any & MASK_WALL) == 0:
-            continue
-        for w in range(4):
-            nx = wall_nx[w]
-            ny = wall_ny[w]
-            gap = wall_c[w] - (nx * px + ny * py)  # > 0 while the centre is inside the arena
-            if gap - radius > max_range:
-                continue
-            overlap = gap <= 0.0
-            dq = max(gap, 0.0)
-            ux = ch * nx + sh * ny
-            uy = -sh * nx + ch * ny
-            _scan_sensors(dist, kind, robots_seen, need_seen, free_seen, b, i,
-                          _GEOM_HALFPLANE, nx, ny, gap, 0.0, 0.0, overlap, dq, ux, uy,
-                          MASK_WALL, KIND_WALL, False, False, 0,
-                          px, py, ch, sh, radius, 0.0, 0.0, 0.0, -1.0,
-                          s_range, s_mask, s_full, s_cos_half, s_sin_half, s_axis, s_left, s_right)
+            if (mask_any & MASK_WALL) != 0:
+                for w in range(4):
+                    nx = wall_nx[w]
+                    ny = wall_ny[w]
+                    gap = wall_c[w] - (nx * px + ny * py)  # > 0 while the centre is inside
+                    if gap - radius > max_range:
+                        continue
+                    ux = ch * nx + sh * ny
+                    uy = -sh * nx + ch * ny
+                    _put(of, oi, n, nx, ny, gap, 0.0, 0.0, max(gap, 0.0), ux, uy, 0.0, 0.0, 0.0,
+                         -1.0, _GEOM_HALFPLANE, gap <= 0.0, MASK_WALL, KIND_WALL, False, False, 0)
+                    n += 1
+
+            _fold_objects(dist, kind, robots_seen, need_seen, free_seen, b, i, n, of, oi,
+                          px, py, ch, sh, radius, s_range, s_col, s_mask, s_full, s_cos_half,
+                          s_sin_half, s_axis, s_left, s_right)
 
     return dist, kind, robots_seen, need_seen, free_seen, contact_gap, front
 
@@ -331,6 +397,28 @@ def _check_scene(robot_xy, robot_angle, robot_active, block_xy, block_angle, blo
             raise ValueError("sensor_bearing, sensor_range, sensor_fov, sensor_mask must be [S]")
     if np.any(sensor_fov < 0.0) or np.any(sensor_range < 0.0):
         raise ValueError("sensor_fov and sensor_range must be non-negative")
+
+
+@functools.lru_cache(maxsize=64)
+def _cones(bearing: bytes, rng: bytes, fov: bytes, mask: bytes) -> tuple[np.ndarray, ...]:
+    """The kernel's sensor arrays (by decreasing range, with their output columns), made once
+    per sensor set: a morphology's are the same every step."""
+    sbear, srng, sfov = (np.frombuffer(x, np.float64) for x in (bearing, rng, fov))
+    smask = np.frombuffer(mask, np.int32)
+    half = 0.5 * sfov
+    # Sensor directions in the robot frame, so the kernel only rotates them by the heading.
+    axis = np.stack([np.cos(sbear), np.sin(sbear)], axis=1)
+    left = np.stack([np.cos(sbear + half), np.sin(sbear + half)], axis=1)
+    right = np.stack([np.cos(sbear - half), np.sin(sbear - half)], axis=1)
+    full = sfov >= 2.0 * np.pi - FULL_CIRCLE_EPS
+    # the kernel takes the sensors by decreasing range and writes sensor s to column col[s]
+    col = np.argsort(-srng, kind="stable")
+    out = (srng, smask, full, np.cos(np.minimum(half, np.pi)), np.sin(np.minimum(half, np.pi)),
+           axis, left, right)
+    out = (np.ascontiguousarray(srng[col]), col, *(np.ascontiguousarray(x[col]) for x in out[1:]))
+    for x in out:
+        x.flags.writeable = False
+    return out
 
 
 def cone_query(robot_xy: ArrayLike, robot_angle: ArrayLike, robot_active: ArrayLike,
@@ -362,19 +450,12 @@ def cone_query(robot_xy: ArrayLike, robot_angle: ArrayLike, robot_active: ArrayL
             _as(sensor_range, f64), _as(sensor_fov, f64), _as(sensor_mask, np.int32))
     _check_scene(*args)
     (rxy, rang, ract, bxy, bang, bst, btyp, bneed, sbear, srng, sfov, smask) = args
-    half = 0.5 * sfov
-    # Sensor directions in the robot frame, so the kernel only rotates them by the heading.
-    axis = np.ascontiguousarray(np.stack([np.cos(sbear), np.sin(sbear)], axis=1))
-    left = np.ascontiguousarray(np.stack([np.cos(sbear + half), np.sin(sbear + half)], axis=1))
-    right = np.ascontiguousarray(np.stack([np.cos(sbear - half), np.sin(sbear - half)], axis=1))
-    full = sfov >= 2.0 * np.pi - FULL_CIRCLE_EPS
+    cones = _cones(sbear.tobytes(), srng.tobytes(), sfov.tobytes(), smask.tobytes())
     want = contacts is not None
     eps, max_gap = (float(contacts[0]), float(contacts[1])) if want else (0.0, 0.0)
     out = _cone_query_kernel(rxy, rang, ract, float(robot_radius), bxy, bang, bst, btyp, bneed,
                              float(block_size), float(width), float(height), float(wall_inset),
-                             srng, smask, full, np.cos(np.minimum(half, np.pi)),
-                             np.sin(np.minimum(half, np.pi)), axis, left, right,
-                             want, eps, max_gap)
+                             *cones, want, eps, max_gap)
     return out if want else out[:5]
 
 
@@ -537,7 +618,8 @@ def touching(robot_xy: ArrayLike, robot_angle: ArrayLike, robot_radius: float,
                              float(robot_radius), block_xy, block_angle, block_state,
                              np.zeros(block_state.shape, np.int8),
                              np.zeros(block_state.shape, np.int32), float(block_size), 1.0, 1.0,
-                             0.0, none, np.zeros(0, np.int32), np.zeros(0, np.bool_), none, none,
+                             0.0, none, np.zeros(0, np.intp), np.zeros(0, np.int32),
+                             np.zeros(0, np.bool_), none, none,
                              np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)),
                              True, float(eps), float(max_gap))
     return out[5], out[6]
