@@ -18,6 +18,11 @@ except ImportError:  # pragma: no cover - other pymunk builds fall back to the p
 
 __all__ = ["WorldBatch"]
 
+# the pymunk.Space bookkeeping that WorldBatch.step checks before stepping a space in C alone
+_FAST_STEP = all(hasattr(pymunk.Space(), a) for a in (
+    "_bodies_to_check", "_add_later", "_remove_later", "_post_step_callbacks", "_handlers",
+    "_removed_shapes", "threaded", "_space"))
+
 _GET = pb.BodyFields.POSITION | pb.BodyFields.ANGLE | pb.BodyFields.VELOCITY | \
     pb.BodyFields.ANGULAR_VELOCITY
 _SET = pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
@@ -193,7 +198,34 @@ class WorldBatch:
         self._ctrl[self.ctrl_rows, _SAVEL] = angular_velocity
         self._setter()
 
-    def step(self, dt: float, substeps: int = 1) -> None:
-        """Step every world."""
-        for w in self.worlds:
-            w.step(dt, substeps)
+    def step(self, dt: float, substeps: int = 1, read: bool = False) -> None:
+        """Step every world; with ``read``, also pull its bodies into :attr:`raw`.
+
+        Reading a world right after its step finds its bodies still in cache, which a second
+        pass over hundreds of worlds would not. A space with nothing for pymunk's Python
+        ``Space.step`` to do around the C step (no bodies to check, nothing added or removed
+        while locked, no post-step callbacks or collision handlers) is stepped by the C call
+        alone: the same ``cpSpaceStep``, without the wrapper's per-call cost.
+        """
+        if _lib is None or not _FAST_STEP:  # pragma: no cover - other pymunk builds
+            for i, w in enumerate(self.worlds):
+                w.step(dt, substeps)
+                if read:
+                    self.read_world(i)
+            return
+        h = dt / substeps  # as World.step divides it
+        step = _lib.cpSpaceStep
+        each = _lib.cpSpaceEachBody
+        for w, (space, fn, data, arr) in zip(self.worlds, self._get_args, strict=True):
+            py = w.space
+            if (py._bodies_to_check or py._add_later or py._remove_later
+                    or py._post_step_callbacks or py._handlers or py.threaded):
+                w.step(dt, substeps)
+            else:
+                for _ in range(substeps):
+                    step(space, h)
+                if py._removed_shapes:
+                    py._removed_shapes.clear()
+            if read:
+                arr.num = 0
+                each(space, fn, data)

@@ -168,8 +168,7 @@ class ConstructionCore:
         self.backoff_left[backing] -= 1
         vel, omega = wheel_velocities(act, self.robot_angle, self.robot_spec)
         self.io.drive(vel, omega)
-        self.io.step(self.config.dt, self.config.substeps)
-        self.io.read()
+        self.io.step(self.config.dt, self.config.substeps, read=True)
         self._pull()
         self.t += 1
         if not self.config.attach:
