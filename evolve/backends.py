@@ -206,7 +206,12 @@ class Ray:
 
         if not ray.is_initialized():
             ray.init(log_to_driver=False)
-        self.workers = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+        cpus = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        if workers > cpus:
+            # an actor needs a CPU of its own: more than the cluster has would wait forever
+            warnings.warn(f"{workers} Ray workers asked for, the cluster has {cpus} CPUs; "
+                          f"using {cpus}", RuntimeWarning, stacklevel=3)
+        self.workers = min(workers, cpus) if workers else cpus
         self.runner, self.retries = runner, retries
         self._remote = ray.remote(num_cpus=1)(_RayWorker)
         self.actors = [self._remote.remote() for _ in range(self.workers)]

@@ -68,6 +68,9 @@ def test_ray_evaluation_equals_local_even_when_an_actor_dies_mid_generation(clus
         assert len(set(ev.pool.pids()) - set(pids)) == 1  # one actor replaced
     np.testing.assert_array_equal(fitness, expected)
     np.testing.assert_array_equal(counts_ray, counts)
+    with pytest.warns(RuntimeWarning, match="3 Ray workers asked for, the cluster has 2 CPUs"):
+        with Evaluator("level1", "3", 15, 60, workers=3, backend="ray") as ev:
+            assert ev.workers == 2  # a third actor would never be scheduled
 
 
 class DieMidCell:
