@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import pickle
 import re
 import subprocess
@@ -309,8 +310,11 @@ def _alive(pid: int) -> bool:
 def test_worker_processes_exit_when_the_run_is_killed(tmp_path: Path):
     script = tmp_path / "killed_parent.py"
     script.write_text(KILL_MID_EVALUATION)
+    root = str(Path(__file__).resolve().parent.parent)  # the script lives outside the repo
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [root, *filter(None, [os.environ.get("PYTHONPATH")])])}
     proc = subprocess.Popen([sys.executable, str(script)], stdin=subprocess.PIPE,
-                            stdout=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, text=True, env=env)
     pids = [int(p) for p in proc.stdout.readline().split()]
     assert len(pids) == 2 and all(_alive(p) for p in pids)
     proc.stdin.write("\n")
