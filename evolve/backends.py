@@ -19,11 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 
 import swarmenv
+from evolve.config import BACKENDS
 from swarmenv.morphologies import Morphology
 
-__all__ = ["BACKENDS", "Job", "WorkerLost", "make_backend", "run_job"]
-
-BACKENDS = ("processes", "ray")
+__all__ = ["BACKENDS", "Job", "WorkerLost", "check_backend", "make_backend", "run_job"]
 
 Result = tuple[np.ndarray, np.ndarray]
 
@@ -118,6 +117,21 @@ def _worker_init() -> None:
     _single_threaded()
 
 
+def _until_done(n: int, retries: int, workers: str,
+                attempt: Callable[[list[int], list], None]) -> list[Result]:
+    """The results of ``n`` chunks: ``attempt(todo, results)`` fills in what it can of the
+    chunks still missing, at most ``retries + 1`` times, before :class:`WorkerLost`."""
+    results: list[Result | None] = [None] * n
+    for _ in range(retries + 1):
+        todo = [i for i, r in enumerate(results) if r is None]
+        if not todo:
+            return results
+        attempt(todo, results)
+    if any(r is None for r in results):
+        raise WorkerLost(f"{workers} died {retries + 1} times on the same chunks; giving up")
+    return results
+
+
 class InProcess:
     """Every chunk in this process, one after another."""
 
@@ -154,11 +168,8 @@ class Processes:
     def map(self, jobs: list[Job]) -> list[Result]:
         if len(jobs) == 1 or not _spawn_safe():
             return [self.runner(job) for job in jobs]
-        results: list[Result | None] = [None] * len(jobs)
-        for _attempt in range(self.retries + 1):
-            todo = [i for i, r in enumerate(results) if r is None]
-            if not todo:
-                break
+
+        def attempt(todo: list[int], results: list) -> None:
             pool = self._executor()
             futures = {i: pool.submit(self.runner, jobs[i]) for i in todo}
             broken = False
@@ -171,10 +182,8 @@ class Processes:
                 self._pool.shutdown(wait=True, cancel_futures=True)
                 self._pool = None
                 self.restarts += 1
-        if any(r is None for r in results):
-            raise WorkerLost(f"worker processes died {self.retries + 1} times on the same "
-                             "chunks; giving up")
-        return results
+
+        return _until_done(len(jobs), self.retries, "worker processes", attempt)
 
     def close(self) -> None:
         if self._pool is not None:
@@ -222,12 +231,9 @@ class Ray:
         import ray
         from ray.exceptions import RayActorError
 
-        results: list[Result | None] = [None] * len(jobs)
         runner = ray.put(self.runner)
-        for _attempt in range(self.retries + 1):
-            todo = [i for i, r in enumerate(results) if r is None]
-            if not todo:
-                break
+
+        def attempt(todo: list[int], results: list) -> None:
             refs = {i: self.actors[k % self.workers].run.remote(runner, jobs[i])
                     for k, i in enumerate(todo)}
             dead: set[int] = set()
@@ -240,10 +246,8 @@ class Ray:
                 ray.kill(self.actors[a])
                 self.actors[a] = self._remote.remote()
                 self.restarts += 1
-        if any(r is None for r in results):
-            raise WorkerLost(f"Ray actors died {self.retries + 1} times on the same chunks; "
-                             "giving up")
-        return results
+
+        return _until_done(len(jobs), self.retries, "Ray actors", attempt)
 
     def pids(self) -> list[int]:
         """Process ids of the actors (to watch them, or to kill one in a test)."""
@@ -259,9 +263,8 @@ class Ray:
         self.actors = []
 
 
-def make_backend(name: str, workers: int, runner: Callable[[Job], Result] = run_job):
-    """The backend ``name`` with ``workers`` workers (0: every core, or every CPU of the Ray
-    cluster)."""
+def check_backend(name: str) -> None:
+    """Fail early on an unknown backend (ValueError), or on ``ray`` without Ray installed."""
     if name not in BACKENDS:
         raise ValueError(f"unknown backend {name!r}; valid: {', '.join(BACKENDS)}")
     if name == "ray":
@@ -269,6 +272,13 @@ def make_backend(name: str, workers: int, runner: Callable[[Job], Result] = run_
             import ray  # noqa: F401 - imported here only: Ray is an optional extra
         except ImportError as exc:
             raise RuntimeError("the ray backend needs Ray: pip install 'swarmenv[ray]'") from exc
+
+
+def make_backend(name: str, workers: int, runner: Callable[[Job], Result] = run_job):
+    """The backend ``name`` with ``workers`` workers (0: every core, or every CPU of the Ray
+    cluster)."""
+    check_backend(name)
+    if name == "ray":
         return Ray(workers, runner)
     workers = workers or os.cpu_count() or 1
     return InProcess(runner) if workers == 1 else Processes(workers, runner)

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from evolve.config import LAYOUTS, TASKS, ConfigError, EvolveConfig
+from evolve.config import BACKENDS, LAYOUTS, TASKS, ConfigError, EvolveConfig
 
 __all__ = ["main"]
 
@@ -38,7 +38,7 @@ def _run_parser() -> argparse.ArgumentParser:
                         "champion")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=0, help="worker processes (0: all cores)")
-    p.add_argument("--backend", default="processes", choices=["processes", "ray"])
+    p.add_argument("--backend", default="processes", choices=BACKENDS)
     p.add_argument("--run-dir", default=None, help="default runs/<task>-m<M>-s<seed>-<time>")
     p.add_argument("--resume", default=None, metavar="DIR", help="carry on a killed run")
     p.add_argument("--neat-config", default=None, metavar="FILE",
@@ -150,7 +150,7 @@ def _cmd_bench(argv: list[str]) -> int:
     p.add_argument("--generation", action="store_true",
                    help="time one default generation: 150 genomes x 5 lifetimes x 1000 steps")
     p.add_argument("--workers", type=int, default=0, help="fast-path processes (0: all cores)")
-    p.add_argument("--backend", default="processes", choices=["processes", "ray"])
+    p.add_argument("--backend", default="processes", choices=BACKENDS)
     p.add_argument("--naive-genomes", type=int, default=None,
                    help="lifetimes to time the naive path on (default 3; 1 with --generation)")
     args = p.parse_args(argv)
@@ -186,7 +186,7 @@ def _cmd_sweep(argv: list[str]) -> int:
     p.add_argument("--workers", type=int, default=1, help="worker processes of each cell")
     p.add_argument("--parallel", type=int, default=0,
                    help="cells at once (0: as many as the cores, or Ray's CPUs, allow)")
-    p.add_argument("--backend", default="processes", choices=["processes", "ray"],
+    p.add_argument("--backend", default="processes", choices=BACKENDS,
                    help="ray: cells as Ray tasks on the cluster named by RAY_ADDRESS")
     p.add_argument("--quiet", action="store_true")
     args = p.parse_args(argv)

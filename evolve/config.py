@@ -13,12 +13,14 @@ from hyperneat.neat_config import PRESETS as neat_presets
 from swarmenv import morphologies
 from swarmenv.envs.construction.config import PRESETS
 
-__all__ = ["LAYOUTS", "TASKS", "ConfigError", "EvolveConfig"]
+__all__ = ["BACKENDS", "LAYOUTS", "TASKS", "ConfigError", "EvolveConfig"]
 
 TASKS = ("level1", "level2", "level3", "watson")
 """Construction presets a run can evolve on."""
 
 LAYOUTS = ("new", "fixed")
+
+BACKENDS = ("processes", "ray")
 """How training layouts are drawn: new every generation, or fixed for the whole run."""
 
 
@@ -92,8 +94,8 @@ class EvolveConfig:
             raise ConfigError(f"workers must be an integer >= 0, got {self.workers!r}")
         if self.population < 2:
             raise ConfigError("population must hold at least 2 genomes")
-        if self.backend not in ("processes", "ray"):
-            raise ConfigError(f"unknown backend {self.backend!r}; valid: processes, ray")
+        if self.backend not in BACKENDS:
+            raise ConfigError(f"unknown backend {self.backend!r}; valid: {', '.join(BACKENDS)}")
         if self.neat_config is not None and self.neat_config not in neat_presets \
                 and not Path(self.neat_config).is_file():
             raise ConfigError(f"neat config {self.neat_config} does not exist")

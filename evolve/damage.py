@@ -7,7 +7,6 @@ same new layouts as the intact champion and the baselines, so the differences ar
 
 from __future__ import annotations
 
-import io
 import itertools
 import json
 from collections.abc import Sequence
@@ -16,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from evolve.evaluation import Evaluator, champion_flags, env_morphology, generation_seeds
-from evolve.results import atomic_write
-from evolve.statistics import ALPHA, welch
+from evolve.results import atomic_write, pyplot, save_figure
+from evolve.statistics import ALPHA, holm, learned, welch
 
 __all__ = ["DAMAGE_STREAM", "damage", "damage_draws", "damage_summary", "damage_sweep"]
 
@@ -104,9 +103,6 @@ def damage_summary(table, reactive=None, alpha: float = ALPHA) -> dict:
     """Per count of disabled sensors: mean, sd, n (over draws and lifetimes), Welch against
     the intact champion with Holm's correction over the counts, and whether the damaged
     champion still beats ``reactive`` (intact baseline, same layouts)."""
-    from evolve.matrix import holm
-    from evolve.statistics import learned
-
     intact = table[table.disabled == 0].fitness.to_numpy()
     rows = {}
     for k, sub in table.groupby("disabled"):
@@ -129,11 +125,7 @@ def damage_summary(table, reactive=None, alpha: float = ALPHA) -> dict:
 
 
 def _write(run, table, reactive) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     path = Path(run.path)
     atomic_write(path / "damage.csv", table.to_csv(index=False))
     info = damage_summary(table, reactive)
@@ -149,10 +141,7 @@ def _write(run, table, reactive) -> None:
     ax.set_ylabel("fitness on new layouts")
     ax.set_title(f"champion of {run.config.task}, morphology {run.config.morphology}: damage")
     ax.grid(axis="y", alpha=0.3)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight")
-    plt.close(fig)
-    atomic_write(path / "damage.png", buf.getvalue())
+    save_figure(fig, path / "damage.png")
 
 
 def damage_sweep(sweep_dir: str | Path, counts: Sequence[int] = (1, 2, 3), draws: int = 5,

@@ -10,7 +10,7 @@ from __future__ import annotations
 import neat
 import numpy as np
 
-from evolve.backends import BACKENDS, Job, make_backend, run_job
+from evolve.backends import Job, check_backend, make_backend, run_job
 from hyperneat.cppn import TorchCPPN
 from hyperneat.substrate import Substrate, SubstrateWeights
 from swarmenv.morphologies import Morphology, get
@@ -57,13 +57,7 @@ class Evaluator:
         self.substrate = Substrate(self.morphology, threshold, max_weight)
         self.env_config = {"n_robots": robots, "lifetime": steps}
         self.steps = steps
-        if backend not in BACKENDS:
-            raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
-        if backend == "ray":
-            try:
-                import ray  # noqa: F401 - imported here only: Ray is an optional extra
-            except ImportError as exc:
-                raise RuntimeError("the ray backend needs Ray: pip install 'swarmenv[ray]'") from exc
+        check_backend(backend)
         self.requested_workers = workers
         self.backend = backend
         self.runner = run_job

@@ -9,34 +9,20 @@ controller, a heat map and box plots. A baseline's row name is the baseline's.
 
 from __future__ import annotations
 
-import io
 import json
 from pathlib import Path
 
 import numpy as np
 
 from evolve.reevaluate import CHAMPION
-from evolve.results import atomic_write
-from evolve.statistics import ALPHA, learned, welch
+from evolve.results import atomic_write, pyplot, save_figure
+from evolve.statistics import ALPHA, finite_or_none, holm, learned, welch
 from evolve.sweep import cells, load_spec
 
-__all__ = ["MATRIX_COLUMNS", "holm", "lifetimes", "matrix"]
+__all__ = ["MATRIX_COLUMNS", "lifetimes", "matrix"]
 
 MATRIX_COLUMNS = ("task", "evolved_on", "evaluated_on", "seed", "mean", "sd", "n")
 """Columns of ``matrix.csv``; ``evolved_on`` is a morphology or a baseline's name."""
-
-
-def holm(p_values) -> np.ndarray:
-    """Holm's step-down adjustment of a family of p-values (NaN stays NaN, is not counted)."""
-    p = np.asarray(p_values, dtype=np.float64)
-    out = np.full_like(p, np.nan)
-    ok = np.flatnonzero(~np.isnan(p))
-    order = ok[np.argsort(p[ok], kind="stable")]
-    m, running = len(order), 0.0
-    for rank, i in enumerate(order):
-        running = max(running, min(1.0, (m - rank) * p[i]))
-        out[i] = running
-    return out
 
 
 def lifetimes(sweep_dir: str | Path):
@@ -92,17 +78,12 @@ def matrix(sweep_dir: str | Path, alpha: float = ALPHA) -> dict:
         tests, verdicts = _tests(sub, rows, evaluated, spec.morphologies, alpha)
         atomic_write(sweep_dir / f"tests-{task}.csv", tests.to_csv(index=False))
         report["tasks"][task] = {
-            "means": {r: {c: _num(means.loc[r, c]) for c in evaluated} for r in rows},
+            "means": {r: {c: finite_or_none(means.loc[r, c]) for c in evaluated} for r in rows},
             "controllers": verdicts}
         _heatmap(means, task, sweep_dir / f"heatmap-{task}.png")
         _boxplot(sub, rows, evaluated, task, sweep_dir / f"boxplot-{task}.png")
     atomic_write(sweep_dir / "matrix.json", json.dumps(report, indent=2) + "\n")
     return report
-
-
-def _num(x) -> float | None:
-    x = float(x)
-    return None if np.isnan(x) else x
 
 
 def _tests(sub, rows, evaluated, morphologies, alpha: float):
@@ -150,24 +131,8 @@ def _tests(sub, rows, evaluated, morphologies, alpha: float):
     return tests, verdicts
 
 
-def _figure():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, plt, path: Path) -> None:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight")
-    plt.close(fig)
-    atomic_write(path, buf.getvalue())
-
-
 def _heatmap(means, task: str, path: Path) -> None:
-    plt = _figure()
+    plt = pyplot()
     values = means.to_numpy(dtype=np.float64)
     fig, ax = plt.subplots(figsize=(1.1 * values.shape[1] + 2.5, 0.6 * values.shape[0] + 1.5))
     im = ax.imshow(values, cmap="viridis", aspect="auto")
@@ -183,11 +148,11 @@ def _heatmap(means, task: str, path: Path) -> None:
     ax.set_ylabel("evolved on (or baseline)")
     ax.set_title(f"{task}: mean fitness on new layouts")
     fig.colorbar(im, ax=ax)
-    _save(fig, plt, path)
+    save_figure(fig, path)
 
 
 def _boxplot(sub, rows, evaluated, task: str, path: Path) -> None:
-    plt = _figure()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(rows), figsize=(2.2 * len(rows) + 1, 3.5), sharey=True,
                              squeeze=False)
     for ax, r in zip(axes[0], rows, strict=True):
@@ -200,4 +165,4 @@ def _boxplot(sub, rows, evaluated, task: str, path: Path) -> None:
         ax.grid(axis="y", alpha=0.3)
     axes[0][0].set_ylabel("fitness")
     fig.suptitle(f"{task}: re-evaluation")
-    _save(fig, plt, path)
+    save_figure(fig, path)

@@ -8,15 +8,13 @@ and its best training fitness is kept beside it as the papers reported that.
 
 from __future__ import annotations
 
-import io
 import json
 import re
 from pathlib import Path
 
-import numpy as np
-
 from evolve.reevaluate import CHAMPION
-from evolve.results import atomic_write, read_stats
+from evolve.results import atomic_write, pyplot, read_stats, save_figure
+from evolve.statistics import finite_or_none
 from evolve.sweep import cells
 
 __all__ = ["anova", "runs"]
@@ -72,7 +70,8 @@ def anova(sweep_dir: str | Path, response: str = "fitness") -> dict:
             aov = sm.stats.anova_lm(model, typ=2)
             atomic_write(sweep_dir / f"anova-{task}.csv", aov.to_csv())
             info["anova"] = {term.replace("C(", "").replace(")", ""):
-                             {"F": _num(aov.loc[term, "F"]), "p": _num(aov.loc[term, "PR(>F)"]),
+                             {"F": finite_or_none(aov.loc[term, "F"]),
+                              "p": finite_or_none(aov.loc[term, "PR(>F)"]),
                               "df": float(aov.loc[term, "df"])}
                              for term in aov.index if term != "Residual"}
         else:
@@ -83,17 +82,8 @@ def anova(sweep_dir: str | Path, response: str = "fitness") -> dict:
     return report
 
 
-def _num(x) -> float | None:
-    x = float(x)
-    return None if np.isnan(x) else x
-
-
 def _boxplot(sub, response: str, task: str, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     names = sorted(sub.morphology.unique(), key=lambda m: (int(_SECTORS.match(m).group(1)),
                                                            float(_SECTORS.match(m).group(2))))
     fig, ax = plt.subplots(figsize=(1.2 * len(names) + 2, 3.5))
@@ -102,7 +92,4 @@ def _boxplot(sub, response: str, task: str, path: Path) -> None:
     ax.set_ylabel(response.replace("_", " "))
     ax.set_title(f"{task}: sensor count × range")
     ax.grid(axis="y", alpha=0.3)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight")
-    plt.close(fig)
-    atomic_write(path, buf.getvalue())
+    save_figure(fig, path)

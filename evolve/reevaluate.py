@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 import json
 from collections.abc import Sequence
 from pathlib import Path
@@ -10,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from evolve.evaluation import Evaluator, champion_flags, env_morphology, generation_seeds
-from evolve.results import atomic_write
+from evolve.results import atomic_write, pyplot, save_figure
 from evolve.statistics import learned, robustness, welch
 from swarmenv.controllers import BASELINES, make_baseline, run_lifetimes
 from swarmenv.morphologies import get
@@ -142,11 +141,7 @@ def summary(table, own: str) -> dict:
 
 
 def _write(run, table) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     path = Path(run.path)
     atomic_write(path / "reevaluation.csv", table.to_csv(index=False))
     info = summary(table, run.config.morphology)
@@ -170,7 +165,4 @@ def _write(run, table) -> None:
     ax.set_title(f"champion of {run.config.task}, morphology {run.config.morphology}: "
                  f"{info.get('verdict', '?')} (Welch p = {p:.3g})")
     ax.grid(axis="y", alpha=0.3)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight")
-    plt.close(fig)
-    atomic_write(path / "reevaluation.png", buf.getvalue())
+    save_figure(fig, path / "reevaluation.png")

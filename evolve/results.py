@@ -13,8 +13,8 @@ from typing import Any
 
 import neat
 
-__all__ = ["STATS_COLUMNS", "atomic_write", "champion_json", "plot_fitness", "read_stats",
-           "write_champion", "write_stats"]
+__all__ = ["STATS_COLUMNS", "atomic_write", "champion_json", "plot_fitness", "pyplot",
+           "read_stats", "save_figure", "write_champion", "write_stats"]
 
 STATS_COLUMNS = ("generation", "best_fitness", "mean_fitness", "std_fitness", "validation_best",
                  "champion_validation", "n_species", "seconds")
@@ -86,15 +86,32 @@ def write_champion(run_dir: Path, genome: neat.DefaultGenome, config: neat.Confi
                  json.dumps(champion_json(genome, config, **extra), indent=2) + "\n")
 
 
-def plot_fitness(rows: list[dict[str, Any]], path: str | Path, title: str = "") -> None:
-    """``fitness.png``: best and mean (± std) fitness over the generations, and the held-out
-    scores the champion is chosen on."""
+def pyplot():
+    """matplotlib's pyplot on the Agg backend (runs write PNGs, headless or not)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig, path: str | Path) -> Path:
+    """Write a figure as a PNG (atomically) and close it."""
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight")
+    plt.close(fig)
+    return atomic_write(path, buf.getvalue())
+
+
+def plot_fitness(rows: list[dict[str, Any]], path: str | Path, title: str = "") -> None:
+    """``fitness.png``: best and mean (± std) fitness over the generations, and the held-out
+    scores the champion is chosen on."""
     import numpy as np
 
+    plt = pyplot()
     gen = np.array([r["generation"] for r in rows])
     best = np.array([r["best_fitness"] for r in rows])
     mean = np.array([r["mean_fitness"] for r in rows])
@@ -113,7 +130,4 @@ def plot_fitness(rows: list[dict[str, Any]], path: str | Path, title: str = "") 
     ax.set_title(title)
     ax.legend()
     ax.grid(alpha=0.3)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight")
-    plt.close(fig)
-    atomic_write(path, buf.getvalue())
+    save_figure(fig, path)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ALPHA", "VERDICTS", "learned", "robustness", "welch"]
+__all__ = ["ALPHA", "VERDICTS", "finite_or_none", "holm", "learned", "robustness", "welch"]
 
 ALPHA = 0.05
 """Significance level of the verdicts."""
@@ -63,3 +63,22 @@ def robustness(own, others, has_learned: bool | None, alpha: float = ALPHA) -> s
         return "undetermined"
     worse = np.mean(others) < np.mean(own)
     return "not robust" if worse and test["p"] < alpha else "robust"
+
+
+def holm(p_values) -> np.ndarray:
+    """Holm's step-down adjustment of a family of p-values (NaN stays NaN, is not counted)."""
+    p = np.asarray(p_values, dtype=np.float64)
+    out = np.full_like(p, np.nan)
+    ok = np.flatnonzero(~np.isnan(p))
+    order = ok[np.argsort(p[ok], kind="stable")]
+    m, running = len(order), 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p[i]))
+        out[i] = running
+    return out
+
+
+def finite_or_none(x) -> float | None:
+    """A number for JSON: a float, or None where it is NaN."""
+    x = float(x)
+    return None if np.isnan(x) else x

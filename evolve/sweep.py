@@ -19,6 +19,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from evolve.backends import check_backend
 from evolve.config import TASKS, EvolveConfig
 from evolve.results import atomic_write
 from swarmenv.morphologies import get
@@ -121,14 +122,9 @@ def parse_seeds(text: str) -> tuple[int, ...]:
     """``"0-4"``, ``"0,2,5"`` or a mix (``"0-2,7"``) as a tuple of seeds."""
     seeds: list[int] = []
     try:
-        for part in (p.strip() for p in text.split(",")):
-            if not part:
-                continue
-            if "-" in part[1:]:
-                lo, hi = part.split("-", 1) if part[0] != "-" else (part, "")
-                seeds.extend(range(int(lo), int(hi) + 1))
-            else:
-                seeds.append(int(part))
+        for part in filter(None, (p.strip() for p in text.split(","))):
+            lo, dash, hi = part.partition("-")
+            seeds.extend(range(int(lo), int(hi) + 1) if dash else [int(lo)])
     except ValueError:
         raise SweepError(f"bad seeds {text!r}; write them as 0-4, 0,2,5 or 0-2,7") from None
     return tuple(dict.fromkeys(seeds))
@@ -213,8 +209,7 @@ def sweep(out: str | Path, tasks: Sequence[str], morphologies: Sequence[str | in
                      tuple(int(s) for s in seeds),
                      {k: v for k, v in run_settings.items() if v is not None},
                      reevaluation_lifetimes)
-    if backend not in ("processes", "ray"):
-        raise SweepError(f"unknown backend {backend!r}; valid: processes, ray")
+    check_backend(backend)
     if cell_workers < 1:
         raise SweepError(f"cell_workers must be >= 1, got {cell_workers}")
     out = Path(out)

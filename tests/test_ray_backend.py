@@ -9,13 +9,8 @@ ray = pytest.importorskip("ray")
 
 from evolve.evaluation import Evaluator, generation_seeds  # noqa: E402
 from hyperneat.neat_config import load  # noqa: E402
+from tests.test_evolve import stats_without_seconds  # noqa: E402
 from tests.test_hyperneat import evolved_genomes  # noqa: E402
-
-
-def _stats(run_dir):
-    import pandas as pd
-
-    return pd.read_csv(run_dir / "stats.csv").drop(columns="seconds")
 
 
 def test_evolution_on_ray_equals_one_process_and_resumes_identically(tmp_path):
@@ -40,7 +35,7 @@ def test_evolution_on_ray_equals_one_process_and_resumes_identically(tmp_path):
         on_ray = evolve.run(run_dir=cut.path, resume=True, generations=3, progress=False)
     finally:
         ray.shutdown()
-    pd.testing.assert_frame_equal(_stats(local.path), _stats(on_ray.path))
+    pd.testing.assert_frame_equal(stats_without_seconds(local.path), stats_without_seconds(on_ray.path))
     for name in ("champion.json", "champion.pkl"):
         assert (local.path / name).read_bytes() == (on_ray.path / name).read_bytes(), name
 
@@ -117,6 +112,7 @@ def test_a_sweep_on_ray_equals_the_local_sweep_even_when_a_worker_dies_mid_cell(
     evolve.matrix(local)
     evolve.matrix(on_ray)
     for cell in sorted((local / "cells").iterdir()):
-        pd.testing.assert_frame_equal(_stats(cell), _stats(on_ray / "cells" / cell.name))
+        pd.testing.assert_frame_equal(stats_without_seconds(cell),
+                                      stats_without_seconds(on_ray / "cells" / cell.name))
     assert (local / "matrix.csv").read_text() == (on_ray / "matrix.csv").read_text()
     assert (local / "matrix.json").read_text() == (on_ray / "matrix.json").read_text()

@@ -13,21 +13,15 @@ import pytest
 from scipy import stats
 
 import evolve
-from evolve.matrix import holm, matrix
+from evolve.matrix import matrix
+from evolve.statistics import holm
 from evolve.sweep import SweepError, parse_seeds
+from tests.test_evolve import cli, stats_without_seconds
 
 GRID = ["--tasks", "level1,level2", "--morphologies", "1,3", "--seeds", "0"]
 BUDGET = ["--generations", "2", "--population", "6", "--lifetimes", "1", "--steps", "30",
           "--validation-lifetimes", "2", "--reevaluation-lifetimes", "3"]
 CELLS = ["level1-m1-s0", "level1-m3-s0", "level2-m1-s0", "level2-m3-s0"]
-
-
-def cli(*args: str, check: bool = True) -> subprocess.CompletedProcess:
-    proc = subprocess.run([sys.executable, "-m", "evolve", *args], capture_output=True, text=True,
-                          timeout=600)
-    if check and proc.returncode != 0:
-        raise AssertionError(proc.stderr)
-    return proc
 
 
 @pytest.fixture(scope="module")
@@ -36,10 +30,6 @@ def tiny_sweep(tmp_path_factory) -> Path:
     cli("sweep", *GRID, *BUDGET, "--out", str(out), "--parallel", "2", "--quiet")
     cli("matrix", str(out))
     return out
-
-
-def _stats(run_dir: Path) -> pd.DataFrame:
-    return pd.read_csv(run_dir / "stats.csv").drop(columns="seconds")
 
 
 def test_a_tiny_sweep_end_to_end(tiny_sweep: Path):
@@ -106,8 +96,8 @@ def test_a_sweep_killed_mid_cell_resumes_to_the_uninterrupted_result(tiny_sweep:
     cli("sweep", *GRID, *BUDGET, "--out", str(out), "--quiet")
     cli("matrix", str(out))
     for name in CELLS:
-        pd.testing.assert_frame_equal(_stats(tiny_sweep / "cells" / name),
-                                      _stats(out / "cells" / name))
+        pd.testing.assert_frame_equal(stats_without_seconds(tiny_sweep / "cells" / name),
+                                      stats_without_seconds(out / "cells" / name))
     assert (out / "matrix.csv").read_text() == (tiny_sweep / "matrix.csv").read_text()
     assert (out / "matrix.json").read_text() == (tiny_sweep / "matrix.json").read_text()
 
