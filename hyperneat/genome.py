@@ -1,13 +1,14 @@
-"""The morphology-5 genome: a CPPN plus one on/off flag per sensor, co-evolved (docs/hyperneat.md)."""
+"""The CPPN genomes: initial hidden nodes shared across the population, and morphology 5's sensor flags."""
 
 from __future__ import annotations
 
 import random
+from itertools import count
 
 import neat
 from neat.genome import DefaultGenomeConfig
 
-__all__ = ["CoAdaptiveGenome"]
+__all__ = ["CPPNGenome", "CoAdaptiveGenome"]
 
 
 def _flags(text: str, name: str) -> tuple[bool, ...]:
@@ -20,7 +21,26 @@ def _flags(text: str, name: str) -> tuple[bool, ...]:
     return tuple(bool(v) for v in values)
 
 
-class CoAdaptiveGenome(neat.DefaultGenome):
+class CPPNGenome(neat.DefaultGenome):
+    """A ``DefaultGenome`` whose ``num_hidden`` initial hidden nodes have the same keys in every
+    genome of the first population.
+
+    neat-python draws each new genome's hidden-node keys from one global counter, so with
+    ``num_hidden = 3`` genome 1 gets nodes 2-4, genome 2 nodes 5-7, and so on: no two genomes
+    share a hidden gene, every one is disjoint, and speciation puts each genome in a species of
+    its own. Here they all get ``num_outputs .. num_outputs + num_hidden - 1``, homologous genes
+    that crossover can align; nodes added later by mutation take keys above them.
+    """
+
+    def configure_new(self, config):
+        first_free = config.num_outputs + config.num_hidden
+        pending = next(config.node_indexer) if config.node_indexer is not None else first_free
+        config.node_indexer = count(config.num_outputs)
+        super().configure_new(config)
+        config.node_indexer = count(max(pending, first_free))
+
+
+class CoAdaptiveGenome(CPPNGenome):
     """A ``DefaultGenome`` that also carries ``sensor_flags``, one per sensor of morphology 1.
 
     New genomes start from ``sensor_flags_initial``; a child takes each flag from one of its

@@ -9,7 +9,7 @@ from pathlib import Path
 import neat
 from neat.genes import DefaultConnectionGene, DefaultNodeGene
 
-from hyperneat.genome import CoAdaptiveGenome
+from hyperneat.genome import CoAdaptiveGenome, CPPNGenome
 
 __all__ = ["CPPN_INPUTS", "PRESETS", "NeatConfigError", "default_path", "load", "preset_path"]
 
@@ -106,6 +106,10 @@ def load(path: str | Path | None = None, coadaptive: bool | None = None) -> neat
                              neat.DefaultStagnation, str(path))
     except Exception as exc:  # neat raises bare Exception/RuntimeError for bad values
         raise NeatConfigError(f"neat config {path} is invalid: {exc}") from exc
+    if genome_type is neat.DefaultGenome:
+        # neat.Config reads the section named after the genome class, so parse [DefaultGenome]
+        # with it and then breed CPPNGenome, which only changes how new genomes are keyed
+        config.genome_type = CPPNGenome
     g = config.genome_config
     if g.num_inputs != len(CPPN_INPUTS) or g.num_outputs != 2 or not g.feed_forward:
         raise NeatConfigError(f"neat config {path}: a HyperNEAT CPPN needs num_inputs = 8 "

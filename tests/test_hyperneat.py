@@ -87,6 +87,31 @@ def test_the_default_preset_keeps_about_ten_percent_elites(coadaptive: bool):
     assert paper.reproduction_config.elitism * n / paper.pop_size < 0.04  # why it changed
 
 
+@pytest.mark.parametrize("coadaptive", [False, True])
+def test_initial_hidden_nodes_are_shared_genes_that_speciation_can_group(tmp_path: Path,
+                                                                          coadaptive: bool):
+    """With neat-python's own keys every genome's initial hidden nodes are new genes, so all
+    are disjoint and each genome is a species of its own; ours share keys 2..4."""
+    text = default_path(coadaptive).read_text().replace(
+        "num_hidden              = 0", "num_hidden              = 3")
+    path = tmp_path / "hidden.ini"
+    path.write_text(text)
+    c = load(path)
+    assert issubclass(c.genome_type, neat.DefaultGenome)
+    pop = neat.Population(c, seed=0)
+    assert {frozenset(g.nodes) for g in pop.population.values()} == {frozenset({0, 1, 2, 3, 4})}
+    n = len(pop.species.species)
+    assert 2 <= n <= 20, n  # the shipped threshold still groups them
+    g = next(iter(pop.population.values()))
+    g.mutate_add_node(c.genome_config)
+    assert max(g.nodes) == 5  # later innovations take new keys
+    stock = neat.Config(neat.DefaultGenome, neat.DefaultReproduction, neat.DefaultSpeciesSet,
+                        neat.DefaultStagnation, str(path)) if not coadaptive else None
+    if stock is not None:  # the failure this prevents
+        keys = [frozenset(g.nodes) for g in neat.Population(stock, seed=0).population.values()]
+        assert len(set(keys)) == len(keys)
+
+
 def test_each_species_best_genomes_survive_unchanged():
     """The shipped elitism in action: every species' best genomes (by fitness) are in the next
     generation, with the same genes; the rest are offspring."""
