@@ -1,4 +1,4 @@
-"""The SWARMORPH-script interpreter as a controller: every robot runs its own program on the assembly env."""
+"""The SWARMORPH-script interpreter as a controller: each robot runs its own program (assembly, terrain)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from swarmenv.envs.assembly.config import AssemblyConfig
+from swarmenv.envs.assembly.config import SBotSwarmConfig
+from swarmenv.envs.terrain.config import TerrainEnvConfig
 from swarmenv.swarmorph.errors import SymbolError
+from swarmenv.swarmorph.on_terrain import OnTerrain, TerrainBehaviour, Walk
 from swarmenv.swarmorph.program import SLOTS, Command, Condition, If, Jump, Label, Program
 from swarmenv.swarmorph.symbols import decode, encode
 
@@ -82,6 +84,7 @@ class _Robot:
     count: int = 0
     queue: list[int] = field(default_factory=list)  # symbols of the message being sent
     inbox: list[int] = field(default_factory=list)  # symbols from the robot I grip, this connection
+    notes: int = 0  # notifications from robots gripping me, not yet taken
     rule_id: int | None = None
     received: Program | None = None
     flags: set[str] = field(default_factory=set)
@@ -90,10 +93,12 @@ class _Robot:
     turn: float = 0.0  # random walk: time left turning (signed: direction)
     unseen: float = 1e9  # seconds since a slot was last in view
     leg: float = 0.0  # random walk: time left on this straight leg
+    ts: Walk = field(default_factory=Walk)  # the current behaviour's state on the terrain
 
 
 class ScriptController:
-    """Runs SWARMORPH scripts on the ``assembly`` env: ``act(obs[B, R, O]) -> actions[B, R, 13]``.
+    """Runs SWARMORPH scripts on the ``assembly`` env, ``act(obs[B, R, O]) -> actions[B, R, 13]``,
+    or on a terrain env (its config is a ``TerrainEnvConfig``), ``actions[B, R, 14]``.
 
     Each robot has its own program, program counter and behaviour state; the low-level
     behaviours (random walk, phototaxis, approach and grip a slot, retreat) are written
@@ -104,10 +109,21 @@ class ScriptController:
 
     A received frame that is no script (a wrong length, symbols that decode to nothing) is
     dropped and the robot goes on listening; :meth:`infos` counts such frames per world.
+
+    A ``Notify()`` reaches the robot the notifier grips; it ends that robot's wait in
+    ``ReceiveRuleID()`` (``receivedruleid`` keeps its value) or, on the terrain, its
+    ``Phototaxis()`` in an entity. Notifications not yet taken are dropped once no robot
+    grips it. On the terrain, ``Phototaxis()``, ``RandomWalk()`` and ``Retreat`` are those of
+    :mod:`swarmenv.swarmorph.on_terrain` (``behaviour`` holds their numbers), the
+    conditions read the terrain's ground codes and object sensor, ``Connect()`` gives up
+    once no slot has been in view for ``behaviour.connect_patience`` seconds, a lone robot's
+    ``OpenConnSlot()`` gives up after ``behaviour.slot_patience`` seconds, and
+    ``ReceiveRuleID()`` by a robot connected to nobody ends at once, ``receivedruleid`` unset.
     """
 
-    def __init__(self, config: AssemblyConfig, scripts: Program | Sequence[Program], seed: int = 0,
-                 retreat: float = 5.0, wait: float = 15.0) -> None:
+    def __init__(self, config: SBotSwarmConfig, scripts: Program | Sequence[Program], seed: int = 0,
+                 retreat: float = 5.0, wait: float = 15.0,
+                 behaviour: TerrainBehaviour | None = None) -> None:
         self.config, self.seed, self.default_retreat, self.wait = config, seed, retreat, wait
         n = config.n_robots
         self.scripts = [scripts] * n if isinstance(scripts, Program) else list(scripts)
@@ -116,6 +132,9 @@ class ScriptController:
         k = config.camera_seen
         self._cam = slice(14, 14 + 4 * k)
         self._grip = 14 + 4 * k
+        self.terrain = (OnTerrain(self, behaviour or TerrainBehaviour())
+                        if isinstance(config, TerrainEnvConfig) else None)
+        self.action_size = 14 if self.terrain is not None else 13
         self.robots: list[list[_Robot]] | None = None
 
     def reset(self, n_worlds: int) -> None:
@@ -134,7 +153,10 @@ class ScriptController:
     def act(self, obs: np.ndarray) -> np.ndarray:
         if self.robots is None or len(self.robots) != obs.shape[0]:
             self.reset(obs.shape[0])
-        out = np.zeros((*obs.shape[:2], 13))
+        if obs.shape[-1] != self.config.obs_size:
+            raise ValueError(f"observations of {obs.shape[-1]} values, but the config's env gives "
+                             f"{self.config.obs_size}")
+        out = np.zeros((*obs.shape[:2], self.action_size))
         out[..., 11:13] = -1.0
         for b, world in enumerate(self.robots):
             for i, robot in enumerate(world):
@@ -143,8 +165,12 @@ class ScriptController:
 
     # ------------------------------------------------------------ the program
     def _step(self, robot: _Robot, o: np.ndarray, rng: np.random.Generator, world: int) -> np.ndarray:
-        action = np.zeros(13)
+        action = np.zeros(self.action_size)
         action[11:13] = -1.0
+        if o[self._grip + 1] <= 0:
+            robot.notes = 0  # nobody grips me: no notification pending
+        elif o[self._grip + 3] > 0:  # a symbol from a robot gripping me: a notification
+            robot.notes += 1
         if o[self._grip] <= 0:
             # no connection, no conversation: what the last partner sent (a rule id never
             # read, half a frame) must not be taken for the next partner's first words
@@ -178,10 +204,14 @@ class ScriptController:
 
     def _goto(self, robot: _Robot, pc: int) -> None:
         robot.pc, robot.fresh, robot.timer, robot.count = pc, True, 0.0, 0
+        if self.terrain is not None:
+            robot.ts = Walk()
 
     def _holds(self, robot: _Robot, cond: Condition, o: np.ndarray) -> bool:
         if cond.name == "receivedruleid":
             value = robot.rule_id == cond.value
+        elif self.terrain is not None and cond.name != "conn-slot-detected":
+            value = cond.name in robot.flags or self.terrain.hold(cond.name, o)
         elif cond.name == "hole-detected":
             value = "hole-detected" in robot.flags or bool(o[0:4].any())
         elif cond.name == "conn-slot-detected":
@@ -200,7 +230,11 @@ class ScriptController:
         if name in ("RandomWalk", "Phototaxis"):
             if first:
                 robot.flags.clear()
-                robot.leds[:] = BLUE
+                if self.terrain is None:
+                    robot.leds[:] = BLUE
+            if self.terrain is not None:
+                walk = self.terrain.random_walk if name == "RandomWalk" else self.terrain.phototaxis
+                return walk(robot, o, rng, action)
             if o[0:4].any():
                 robot.flags.add("hole-detected")
                 return False
@@ -218,11 +252,19 @@ class ScriptController:
             if o[self._grip + 1] > robot.count:
                 robot.leds[sector] = RED
                 return False
+            if self.terrain is not None:  # a lone robot's invitation lapses
+                return self.terrain.slot_lapse(robot, o, action)
             return None
         if name in ("SearchForConnSlot", "Connect"):
             if o[self._grip] > 0:
                 robot.leds[:] = RED
                 return False
+            if self.terrain is not None:
+                if first:
+                    robot.unseen = 0.0
+                elif robot.unseen > self.terrain.p.connect_patience:
+                    robot.gripper = False
+                    return False  # the slot is gone: give up, unconnected
             self._approach(robot, o, rng, action)
             return None
         if name in ("SendRuleID", "SendScript", "Notify"):
@@ -241,6 +283,12 @@ class ScriptController:
         if name == "ReceiveRuleID":
             if robot.inbox:
                 robot.rule_id = robot.inbox.pop(0)
+                return False
+            if robot.notes > 0:  # a notification from a robot gripping me ends the wait
+                robot.notes -= 1
+                return False
+            if self.terrain is not None and o[self._grip] <= 0 and o[self._grip + 1] <= 0:
+                robot.rule_id = None  # connected to nobody: there is nothing to receive
                 return False
             return None
         if name == "ReceiveScript":
@@ -265,6 +313,8 @@ class ScriptController:
             robot.leds[:] = BLUE
             return False
         if name == "Retreat":
+            if self.terrain is not None:
+                return self.terrain.retreat(robot, o, action, cmd.args[0] if cmd.args else None)
             seconds = cmd.args[0] if cmd.args else self.default_retreat
             robot.gripper = False
             robot.timer += dt
@@ -289,6 +339,8 @@ class ScriptController:
     def _wander(self, robot: _Robot, o: np.ndarray, rng, action: np.ndarray, phototaxis: bool) -> None:
         """Straight legs of random length and direction, turning away from obstacles."""
         cfg = self.config
+        if self.terrain is not None and self.terrain.steer_clear(robot, o, action):
+            return
         prox = o[6:14]
         ahead = max(prox[0], prox[1], prox[7])
         if ahead > 0.2:
@@ -332,6 +384,9 @@ class ScriptController:
                 self._wander(robot, o, rng, action, phototaxis=False)
             return
         robot.unseen = 0.0
+        if self.terrain is not None and self.terrain.steer_clear(robot, o, action):
+            robot.gripper, robot.count = False, 0
+            return
         g, cam = seen
         bot = self.config.bot
         # the slot's outward direction: away from the middle of its two ring neighbours (red:

@@ -4,7 +4,10 @@
 with a directory part or a file suffix) loads that file instead.
 ``script_target("shovel")`` is the shape a successful run builds (one copy for
 the replicating scripts), or None for a script with no target of its own
-(``receive-and-execute``). See ``scripts/README.md`` for the list and formats.
+(``receive-and-execute``, ``three-task``). See ``scripts/README.md`` for the list and formats.
+
+``SCRIPTS`` are the morphology scripts of the ``assembly`` env; ``TERRAIN_SCRIPTS`` run on the
+terrain envs (``three-task``: the three-task scenario, ``python -m swarmenv.terrain``).
 """
 
 from __future__ import annotations
@@ -30,6 +33,9 @@ SCRIPTS: tuple[str, ...] = (
     "line-replicator",
     "receive-and-execute",
 )
+TERRAIN_SCRIPTS: tuple[str, ...] = ("three-task",)
+LIBRARY: tuple[str, ...] = SCRIPTS + TERRAIN_SCRIPTS
+"""Every name ``load_script`` knows."""
 SCRIPT_SUFFIX, SHAPE_SUFFIX = ".swarmorph", ".shape"
 
 
@@ -48,8 +54,8 @@ def _read(name_or_path: str | os.PathLike[str], suffix: str) -> tuple[str, str]:
         path = Path(name_or_path)
         return path.read_text(encoding="utf-8"), str(path)
     name = str(name_or_path)
-    if name not in SCRIPTS:
-        raise ValueError(f"unknown SWARMORPH script {name!r}; valid names: {', '.join(SCRIPTS)}")
+    if name not in LIBRARY:
+        raise ValueError(f"unknown SWARMORPH script {name!r}; valid names: {', '.join(LIBRARY)}")
     entry = _scripts_dir().joinpath(name + suffix)
     return entry.read_text(encoding="utf-8"), f"scripts/{name}{suffix}"
 
@@ -73,8 +79,8 @@ def load_shape(name_or_path: str | os.PathLike[str]) -> Shape:
 
 def script_target(name: str) -> Shape | None:
     """The shape a library script builds (one copy for replicators), or None when it has none."""
-    if name not in SCRIPTS:
-        raise ValueError(f"unknown SWARMORPH script {name!r}; valid names: {', '.join(SCRIPTS)}")
+    if name not in LIBRARY:
+        raise ValueError(f"unknown SWARMORPH script {name!r}; valid names: {', '.join(LIBRARY)}")
     if not _scripts_dir().joinpath(name + SHAPE_SUFFIX).is_file():
         return None
     return load_shape(name)
