@@ -94,6 +94,7 @@ class _Robot:
     unseen: float = 1e9  # seconds since a slot was last in view
     leg: float = 0.0  # random walk: time left on this straight leg
     ts: Walk = field(default_factory=Walk)  # the current behaviour's state on the terrain
+    shy: float = 0.0  # terrain: seconds left ignoring objects (it left a shovel that did not grow)
 
 
 class ScriptController:
@@ -252,8 +253,8 @@ class ScriptController:
             if o[self._grip + 1] > robot.count:
                 robot.leds[sector] = RED
                 return False
-            if self.terrain is not None:  # a lone robot's invitation lapses
-                return self.terrain.slot_lapse(robot, o, action)
+            if self.terrain is not None:  # an invitation nobody takes up lapses
+                return self.terrain.slot_lapse(robot, o, action, rng)
             return None
         if name in ("SearchForConnSlot", "Connect"):
             if o[self._grip] > 0:

@@ -78,14 +78,16 @@ class TerrainBehaviour:
     """A free robot stops while a red LED (a growing structure) is this near (m) ahead, no green in view."""
     yield_time: float = 30.0
     """The longest such wait (s); after it a robot goes on and disregards those LEDs for as long."""
-    stall_time: float = 10.0
-    """A free robot's ``Phototaxis()`` ends once its way to the light has been blocked this long (s)."""
     entity_limit: float = 60.0
     """An entity's ``Phototaxis()`` ends this long (s) after it set off, unless a sensor reads a hole."""
-    slot_patience: float = 300.0
+    slot_patience: float = 200.0
     """``OpenConnSlot()`` by a robot gripping none gives up once no robot has gripped it for this long (s)."""
     lapse_distance: float = 0.15
     """... and it then backs away from the light this far (m), off the task it had met."""
+    lapse_ignore: float = 120.0
+    """A robot whose slot lapsed, or sent away before its shovel set off, ignores objects this long (s)."""
+    helper_range: float = 0.5
+    """A robot behind an object starts a shovel only with a free robot's (blue) LED this near (m) in view."""
     connect_patience: float = 20.0
     """``Connect()`` gives up, unconnected, once no open slot has been in view for this long (s)."""
     blocked: float = 0.3
@@ -119,9 +121,10 @@ class Walk:
     calm: float = 0.0  # s left disregarding structures in view
     ignore: float = 0.0  # s left ignoring objects
     time: float = 0.0
-    stall: float = 0.0  # s blocked on the way to the light
+    turn: float = 0.0  # random walk: the way it turns (±1) away from reflective floor, 0 if not
     over_hole: bool = False  # a sensor has read a hole or a pipe during this behaviour
     set_off: bool = False
+    armed: bool = False  # along a hole's edge: the sensor has read reflective floor since the last turn
     floor: np.ndarray = field(default_factory=lambda: np.zeros(4, dtype=bool))  # sensor read floor
     band: np.ndarray = field(default_factory=lambda: np.zeros(4, dtype=bool))  # ... then reflective
 
@@ -252,6 +255,8 @@ class OnTerrain:
             return False
         if o[self.grip] > 0 and robot.inbox:  # the robot I grip sends new instructions
             robot.rule_id = robot.inbox.pop(0)
+            if not w.set_off:  # sent away before the entity set off: it did not grow
+                robot.shy = self.p.lapse_ignore
             return False
         if not w.set_off:
             if o[self.grip] > 0 and self.parent_colour(o) != BLUE:
@@ -289,6 +294,7 @@ class OnTerrain:
             return False
         w.ignore = max(0.0, w.ignore - self.dt)
         w.calm = max(0.0, w.calm - self.dt)
+        robot.shy = max(0.0, robot.shy - self.dt)
         if w.mode == "wait":
             return self._wait(robot, w, o)
         if w.mode == "hole":  # face the light at the gap, so that a line grows square to it
@@ -301,7 +307,7 @@ class OnTerrain:
             return self._edge(robot, w, o, g, action)
         if self._paused(o, w):
             return None
-        if self._object_ahead(o, g) and w.ignore <= 0:
+        if self._object_ahead(o, g) and w.ignore <= 0 and robot.shy <= 0:
             w.mode, w.phase = "object", "face"
             return self._object(robot, w, o, action)
         bars = np.isin(g, BARS)
@@ -318,27 +324,22 @@ class OnTerrain:
                 return False
             w.mode = "hole"
             return None
-        if walk and np.isin(g, SHINY).any():  # keep off reflective floor: back away from the light
+        if walk and np.isin(g, SHINY).any():  # keep off reflective floor, as off an obstacle
             robot.leg = 0.0
-            if not self._glide_clear(o, action, _wrap(self.light(o) + math.pi), self.bot.cruise_speed):
-                self.ctl._wheels(action, 0.0, 2.0)
+            away = _wrap(self.light(o) + math.pi)
+            if g[BACK] in SHINY and self._glide_clear(o, action, away, self.bot.cruise_speed):
+                return None  # on it: get off it, away from the light
+            if not w.turn:  # turn toward the freer side, and keep turning that way until off it
+                prox = o[6:14]
+                crowd = (prox[5] + prox[6] + prox[7]) - (prox[1] + prox[2] + prox[3])  # right − left
+                w.turn = (1.0 if crowd > 0 else -1.0) if crowd else (-1.0 if g[LEFT] in SHINY else 1.0)
+            self.ctl._wheels(action, 0.0, 2.0 * w.turn)
             return None
+        w.turn = 0.0
         if band:
             return False  # the end of the reflective material
-        if not walk and self._stalled(w, o):
-            return False  # the end of the arena (or a crowd) ahead: nowhere further to go
         self.ctl._wander(robot, o, rng, action, phototaxis=not walk)
         return None
-
-    def _stalled(self, w: Walk, o) -> bool:
-        """Whether it has not driven freely toward the light for ``stall_time``: its way there is
-        blocked (it turns away and back, at a wall or in a crowd)."""
-        prox = o[6:14]
-        if abs(self.light(o)) < math.pi / 4 and max(prox[0], prox[1], prox[7]) <= self.p.blocked:
-            w.stall = 0.0
-        else:
-            w.stall += self.dt
-        return w.stall > self.p.stall_time
 
     def _paused(self, o, w: Walk) -> bool:
         """Stop while a structure grows close ahead (at most ``yield_time``)."""
@@ -372,7 +373,7 @@ class OnTerrain:
     def _start_edge(self, w: Walk, o, clear: bool, action, g) -> bool | None:
         b = self.light(o)
         w.mode, w.phase, w.side = "edge", "turn", 1.0 if b >= 0 else -1.0
-        w.goal = 1.0 if clear else 0.0  # 1: first get off the bar code it ran into
+        w.goal, w.armed = (1.0 if clear else 0.0), False  # 1: first get off the bar code it ran into
         return None
 
     def _edge(self, robot, w: Walk, o, g, action) -> bool | None:
@@ -388,19 +389,21 @@ class OnTerrain:
             return None
         if w.phase in ("seek", "measure"):
             prox = o[6:14]
-            if max(prox[0], prox[1], prox[7]) > p.blocked:  # a wall or a robot: turn back
-                if w.phase == "measure":
-                    return self._measured(w)
-                w.side, w.phase = -w.side, "turn"
-                return None
             code = int(g[hole_side])
+            if max(prox[0], prox[1], prox[7]) > p.blocked:  # a wall or a robot: turn back
+                # (a bar code under the sensor then is one to get off first, and measure anew)
+                w.side, w.phase, w.goal, w.armed = -w.side, "turn", float(code in BARS), False
+                return None
             tilt = w.side * _wrap(b - target)  # heading's tilt toward the hole
             lag = -self.p.sensor_reach * math.sin(tilt)  # the hole-side sensor's place along the edge
             if w.phase == "seek":
-                if w.goal > 0:  # head-on at a bar code: go along until off it, then back over it
-                    if code in (REFLECTIVE, FLOOR):
+                if code in (REFLECTIVE, FLOOR):
+                    if w.goal > 0:  # it was on a bar code met midway: off it, now back over it
                         w.goal, w.side, w.phase = 0.0, -w.side, "turn"
                         return None
+                    w.armed = True  # a code read from here on is read from its edge
+                elif code in BARS and not w.armed:
+                    w.goal = 1.0
                 elif code in BARS:  # positions along the edge are those of the sensor reading it
                     w.code, w.dist, w.phase = code, 0.0, "measure"
                     w.goal = w.seen = lag
@@ -472,31 +475,42 @@ class OnTerrain:
         else:  # "in": the shovel's place
             if w.dist >= p.object_approach:
                 self._still(action)
+                if not self._helper_in_view(o):  # nobody to grow a shovel with: search on
+                    return self._give_up(w)
                 return self._task(robot, w, "object-detected", o, action)
             self._glide(action, p.scan_speed, 0.0)
         return None
+
+    def _helper_in_view(self, o: np.ndarray) -> bool:
+        """A free robot's (blue) LED within ``helper_range``."""
+        lit = self.leds(o)
+        return bool(((lit[:, 3] == BLUE) & (lit[:, 2] <= self.p.helper_range)).any())
 
     def _give_up(self, w: Walk) -> None:
         w.mode, w.phase, w.ignore = "go", "", self.p.object_ignore
         return None
 
     # -------------------------------------------------- a lapsed invitation
-    def slot_lapse(self, robot, o: np.ndarray, action: np.ndarray) -> bool | None:
+    def slot_lapse(self, robot, o: np.ndarray, action: np.ndarray, rng) -> bool | None:
         """``OpenConnSlot()`` of a robot that grips none (alone, or the root of its structure)
-        and that no robot has gripped for ``slot_patience``: it closes the slot, forgets the
-        task it had met (its conditions read the sensors only) and backs away from the light
-        ``lapse_distance``, dragging the robots gripping it; then the statement ends. None
-        while it waits."""
+        and that no robot has gripped for its patience (``slot_patience`` times a factor drawn
+        from 0.5..1.5 as the slot opens): it closes the slot, forgets the task it had met (its
+        conditions read the sensors only), ignores objects for ``lapse_ignore`` and backs away
+        from the light ``lapse_distance``, dragging the robots gripping it; then the statement
+        ends. None while it waits."""
         w: Walk = robot.ts
+        if w.goal == 0.0:
+            w.goal = self.p.slot_patience * float(rng.uniform(0.5, 1.5))
         w.time += self.dt
         if o[self.grip] > 0:
             w.time = 0.0  # part of a structure that waits for its robots
-        if w.time <= self.p.slot_patience:
+        if w.time <= w.goal:
             return None
         robot.leds[:] = BLUE
         robot.flags.clear()
+        robot.shy = self.p.lapse_ignore
         way = _wrap(self.light(o) + math.pi)
-        backing = w.time - self.p.slot_patience
+        backing = w.time - w.goal
         if (w.dist >= self.p.lapse_distance or self._drop_toward(o, way)
                 or backing > 2 * self.p.lapse_distance / self.bot.cruise_speed):
             return False
@@ -511,9 +525,10 @@ class OnTerrain:
 
     # -------------------------------------------------- retreat
     def retreat(self, robot, o: np.ndarray, action: np.ndarray, seconds: float | None) -> bool | None:
-        """``Retreat(t)``: back off for ``t`` s; ``Retreat()``: move away from the light until no
-        sensor reads reflective floor (at once if none does). Neither goes over a hole, and a
-        blocked way is waited out (``Retreat()`` gives up after ``retreat_limit``)."""
+        """``Retreat(t)``: back off for ``t`` s, turning while the way behind is blocked;
+        ``Retreat()``: move away from the light until no sensor reads reflective floor (at once
+        if none does), waiting while the way is blocked, for at most ``retreat_limit``. Neither
+        goes over a hole."""
         w: Walk = robot.ts
         robot.gripper = False
         w.time += self.dt
@@ -531,7 +546,8 @@ class OnTerrain:
             way = math.pi
         if self._drop_toward(o, way):
             return False
-        self._glide_clear(o, action, way, self.bot.cruise_speed)
+        if not self._glide_clear(o, action, way, self.bot.cruise_speed) and seconds is not None:
+            self.ctl._wheels(action, 0.0, 1.5)  # the way behind is blocked: turn until it is not
         return None
 
     def _glide_clear(self, o: np.ndarray, action: np.ndarray, way: float, speed: float) -> bool:
