@@ -36,6 +36,8 @@ def _run_parser() -> argparse.ArgumentParser:
     p.add_argument("--validation-top", type=int, default=3, metavar="K",
                    help="best genomes of each generation scored on its held-out layouts, with the "
                         "champion")
+    p.add_argument("--carry-fitness", action=argparse.BooleanOptionalAction, default=False,
+                   help="elites average their training fitness over every generation they ran")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=0, help="worker processes (0: all cores)")
     p.add_argument("--backend", default="processes", choices=BACKENDS)
@@ -64,6 +66,7 @@ def _cmd_run(argv: list[str]) -> int:
                               layouts=args.layouts,
                               validation_lifetimes=args.validation_lifetimes,
                               validation_top=args.validation_top,
+                              carry_fitness=args.carry_fitness,
                               seed=args.seed, workers=args.workers, backend=args.backend,
                               neat_config=args.neat_config)
         from hyperneat.neat_config import load

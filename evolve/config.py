@@ -52,6 +52,8 @@ class EvolveConfig:
     """Held-out layouts a generation the champion is chosen on; 0 takes the best training fitness."""
     validation_top: int = 3
     """Best genomes of a generation (by training fitness) scored on its held-out layouts."""
+    carry_fitness: bool = False
+    """A genome kept unchanged (an elite) scores its mean over every generation's layouts it ran, not the last's."""
     seed: int = 0
     """Seed of everything random in the run."""
     workers: int = 0
@@ -88,6 +90,8 @@ class EvolveConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 raise ConfigError(f"{name} must be an integer >= 0, got {value!r}")
+        if not isinstance(self.carry_fitness, bool):
+            raise ConfigError(f"carry_fitness must be true or false, got {self.carry_fitness!r}")
         if self.validation_lifetimes and not self.validation_top:
             raise ConfigError("validation_top must be at least 1 when validation_lifetimes > 0")
         if not isinstance(self.workers, int) or self.workers < 0:

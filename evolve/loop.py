@@ -119,10 +119,13 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
     if last is not None:
         pop, extra = checkpoint.restore(last, neat_config)
         rows, selector = extra["rows"], extra["selector"]
+        carried = extra.get("carried", {})
     else:
         pop = neat.Population(neat_config, seed=config.seed)
         rows = []
         selector = ChampionSelector(config.seed, config.validation_lifetimes, config.validation_top)
+        carried = {}
+    # key -> (sum of training fitness over its lifetimes, lifetimes), for carry_fitness
     with Evaluator(config.task, config.morphology, config.robots, config.steps, config.workers,
                    config.backend, config.threshold, config.max_weight) as evaluator:
         bar = tqdm(total=config.generations, initial=pop.generation, unit="gen",
@@ -138,6 +141,8 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
                     fit, _ = evaluator.evaluate([g for _, g in genomes], neat_cfg, seeds)
                 for (_, g), f in zip(genomes, fit.mean(axis=1), strict=True):
                     g.fitness = float(f)
+                if config.carry_fitness:
+                    _carry(carried, genomes, fit)
                 evaluated.extend(g for _, g in genomes)
 
             n_species = len(pop.species.species)
@@ -155,7 +160,7 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
                            task=config.task, morphology=config.morphology,
                            validation_fitness=selector.score if selector.lifetimes else None)
             checkpoint.save(ckpt_dir / f"generation-{pop.generation:05d}.pkl", pop,
-                            {"rows": rows, "selector": selector})
+                            {"rows": rows, "selector": selector, "carried": carried})
             _prune(ckpt_dir)
             bar.set_postfix(best=f"{rows[-1]['best_fitness']:.3f}",
                             mean=f"{rows[-1]['mean_fitness']:.3f}",
@@ -166,6 +171,24 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
         plot_fitness(rows, path / "fitness.png",
                      title=f"{config.task}, morphology {config.morphology}, seed {config.seed}")
     return load_run(path)
+
+
+def _carry(carried: dict[int, tuple[float, int]], genomes, fit: np.ndarray) -> None:
+    """Give each genome its mean training fitness over every generation it ran in.
+
+    Elites come back unchanged under their keys, and a new 5-layout score of theirs is as
+    noisy as the one that made them elites; the mean over all their layouts lets a lucky one
+    regress and a good one keep its place. Keys not in this generation are dropped: a genome
+    that left the population does not come back.
+    """
+    now = {}
+    for (key, g), row in zip(genomes, fit, strict=True):
+        total, n = carried.get(key, (0.0, 0))
+        total, n = total + float(row.sum()), n + row.size
+        now[key] = (total, n)
+        g.fitness = total / n
+    carried.clear()
+    carried.update(now)
 
 
 def training_seeds(config: EvolveConfig, generation: int) -> list[int]:

@@ -350,3 +350,47 @@ def test_evolution_runs_its_tasks_preset_unless_told_otherwise(tmp_path: Path):
     w = Substrate("sectors-3-r20").weights([TorchCPPN(run.champion, run.neat_config)])
     fit = run_lifetimes(env, SubstrateController(w, [0, 0]), seed=training_seeds(config, 0))
     assert run.champion.fitness == pytest.approx(fit.fitness.mean())
+
+
+def test_carried_fitness_is_each_genomes_mean_over_all_its_lifetimes():
+    from types import SimpleNamespace
+
+    from evolve.loop import _carry
+
+    carried: dict = {}
+    a, b = SimpleNamespace(fitness=None), SimpleNamespace(fitness=None)
+    _carry(carried, [(1, a), (2, b)], np.array([[0.2, 0.4], [0.0, 0.0]]))
+    assert a.fitness == pytest.approx(0.3) and b.fitness == 0.0
+    c = SimpleNamespace(fitness=None)  # 1 survived as an elite, 2 left, 3 is new
+    _carry(carried, [(1, a), (3, c)], np.array([[0.0, 0.2], [0.5, 0.5]]))
+    assert a.fitness == pytest.approx(0.2) and c.fitness == pytest.approx(0.5)
+    assert set(carried) == {1, 3} and carried[1][1] == 4
+
+
+def test_carry_fitness_reaches_the_elites_and_resumes_to_the_same_result(tmp_path: Path,
+                                                                         monkeypatch):
+    import evolve.loop as loop
+
+    seen = []
+    original = loop._carry
+
+    def spy(carried, genomes, fit):
+        original(carried, genomes, fit)
+        seen.append({k: (n, g.fitness) for (k, g), (_, n) in
+                     zip(genomes, (carried[k] for k, _ in genomes), strict=True)})
+
+    monkeypatch.setattr(loop, "_carry", spy)
+    values = dict(task="level1", morphology="3", population=12, lifetimes=2, steps=60, workers=1,
+                  validation_lifetimes=2, validation_top=2)
+    whole = evolve.run(evolve.EvolveConfig(generations=3, carry_fitness=True, **values),
+                       tmp_path / "whole", progress=False)
+    assert len(seen) == 3 and all(n == 2 for n, _ in seen[0].values())
+    for gen in (1, 2):  # elites: run before, scored on the mean of all their lifetimes
+        elites = [k for k, (n, _) in seen[gen].items() if n > 2]
+        assert elites and all(k in seen[gen - 1] for k in elites)
+    split = evolve.run(evolve.EvolveConfig(generations=2, carry_fitness=True, **values),
+                       tmp_path / "split", progress=False)
+    split = evolve.run(None, split.path, resume=True, generations=3, progress=False)
+    pd.testing.assert_frame_equal(stats_without_seconds(whole.path), stats_without_seconds(split.path))
+    assert (whole.path / "champion.json").read_text() == (split.path / "champion.json").read_text()
+    assert len(seen) == 6 and seen[5] == seen[2]  # the resumed generation carried the same
