@@ -53,7 +53,7 @@ class EvolveConfig:
     validation_top: int = 3
     """Best genomes of a generation (by training fitness) scored on its held-out layouts."""
     carry_fitness: bool = False
-    """A genome kept unchanged (an elite) scores its mean over every generation's layouts it ran, not the last's."""
+    """An elite (a genome kept unchanged) scores its mean over all the layouts it ran, not the last 5."""
     seed: int = 0
     """Seed of everything random in the run."""
     workers: int = 0
