@@ -293,16 +293,28 @@ class ConstructionCore:
             return
         cfg = self.config
         reach = cfg.block_size * np.sqrt(2.0) + cfg.connect_distance
-        for b, j in zip(*np.nonzero(ready), strict=True):
+        # most ready blocks are pushed with nothing in reach: rule them out for all at once
+        # (a join snaps blocks into place, so its world's later candidates are measured anew)
+        bs, js = np.nonzero(ready)
+        diff = self.block_xy[bs] - self.block_xy[bs, js][:, None]
+        dist = np.hypot(diff[..., 0], diff[..., 1])
+        near = dist <= reach
+        near[np.arange(len(js)), js] = False
+        moved: set[int] = set()
+        for b, j, d, any_near in zip(bs, js, dist, near.any(1), strict=True):
             if self.block_state[b, j] != FREE:
                 continue
-            d = np.hypot(*(self.block_xy[b] - self.block_xy[b, j]).T)
+            if b in moved:
+                d = np.hypot(*(self.block_xy[b] - self.block_xy[b, j]).T)
+            elif not any_near:
+                continue
             for t in np.argsort(d):
                 if t == j or d[t] > reach:
                     continue
                 gap = square_gap(self.block_xy[b, j], self.block_angle[b, j],
                                  self.block_xy[b, t], self.block_angle[b, t], cfg.block_size)
                 if gap <= cfg.connect_distance and self._join(b, j, t):
+                    moved.add(int(b))
                     break
 
     def _join(self, b: int, j: int, t: int) -> bool:
