@@ -1,0 +1,1 @@
+"""The experiments of the gap / bridge / pushing scenario: basic, interference, scalability."""
