@@ -74,7 +74,7 @@ def test_interference_gives_a_row_per_robot_count(tmp_path, capsys):
     for r in summary["rows"]:
         # nothing is pushed in 5 s: completion is censored at the limit
         assert r["completion_mean"] == 5.0 and r["complete"] == 0 and r["completion_sd"] is None
-    assert summary["rows"][0]["paper_casualty_rate_pct"] == 0.25
+    assert summary["rows"][0]["paper_casualty_rate_pct"] == 0.25 and summary["best_robots"] is None
     assert len(rows_of_csv(out / "summary.csv")) == 3
     assert_pngs(out, "interference.png")
     assert "casualties %" in capsys.readouterr().out

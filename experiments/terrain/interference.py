@@ -90,15 +90,19 @@ def plot(runs: list[Run], rows: list[dict[str, float]], s: Settings) -> None:
 
 def report(runs: list[Run], s: Settings) -> str:
     rows = rows_of(runs)
-    best = min(rows, key=lambda r: (r["completion_mean"], r["robots"]))["robots"]
+    # with no run complete, every mean is the limit and there is no best count to speak of
+    done = [r for r in rows if r["complete"]]
+    best = min(done, key=lambda r: (r["completion_mean"], r["robots"]))["robots"] if done else None
     write_summary(s.out, rows, {"experiment": "interference", "runs": s.runs, "time_limit": s.seconds,
                                 "robots": list(s.robots), "best_robots": best, "paper": PAPER})
     plot(runs, rows, s)
     head = ["robots", "runs", "complete", "completion", "sd", "median", "casualties %", "paper %"]
     body = [(r["robots"], r["runs"], r["complete"], r["completion_mean"], r["completion_sd"],
              r["completion_median"], r["casualty_rate_pct"], r["paper_casualty_rate_pct"]) for r in rows]
-    return (table(head, body) + f"\nshortest mean completion with {best} robots "
-            f"(paper: near {PAPER['best_robots']}); completion is censored at {s.seconds:g} s")
+    verdict = (f"shortest mean completion with {best} robots" if best is not None else
+               "no run pushed every object")
+    return (table(head, body) + f"\n{verdict} (paper: best near {PAPER['best_robots']} robots); "
+            f"completion is censored at {s.seconds:g} s")
 
 
 EXPERIMENT = Experiment(
