@@ -36,6 +36,10 @@ def _run_parser() -> argparse.ArgumentParser:
     p.add_argument("--validation-top", type=int, default=3, metavar="K",
                    help="best genomes of each generation scored on its held-out layouts, with the "
                         "champion")
+    p.add_argument("--max-weight", type=float, default=5.0,
+                   help="largest substrate weight (the CPPN's output scale)")
+    p.add_argument("--threshold", type=float, default=0.2,
+                   help="CPPN expression threshold: links with |w| below it are absent")
     p.add_argument("--carry-fitness", action=argparse.BooleanOptionalAction, default=False,
                    help="elites average their training fitness over every generation they ran")
     p.add_argument("--seed", type=int, default=0)
@@ -67,6 +71,7 @@ def _cmd_run(argv: list[str]) -> int:
                               validation_lifetimes=args.validation_lifetimes,
                               validation_top=args.validation_top,
                               carry_fitness=args.carry_fitness,
+                              max_weight=args.max_weight, threshold=args.threshold,
                               seed=args.seed, workers=args.workers, backend=args.backend,
                               neat_config=args.neat_config)
         from hyperneat.neat_config import load

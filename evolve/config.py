@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import tomllib
 from dataclasses import dataclass
@@ -90,6 +91,15 @@ class EvolveConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 raise ConfigError(f"{name} must be an integer >= 0, got {value!r}")
+        for name in ("threshold", "max_weight"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+                raise ConfigError(f"{name} must be a number, got {value!r}")
+        if not 0 <= self.threshold < 1:
+            raise ConfigError(f"threshold must be in [0, 1) (CPPN outputs lie in [-1, 1]), "
+                              f"got {self.threshold}")
+        if self.max_weight <= 0:
+            raise ConfigError(f"max_weight must be positive, got {self.max_weight}")
         if not isinstance(self.carry_fitness, bool):
             raise ConfigError(f"carry_fitness must be true or false, got {self.carry_fitness!r}")
         if self.validation_lifetimes and not self.validation_top:

@@ -92,10 +92,19 @@ def noise(args) -> dict:
 
 
 def expression(args) -> dict:
-    config = load(args.preset)
-    config.pop_size = args.population
-    genomes = list(neat.Population(config, seed=args.seed).population.values())
-    ev = Evaluator("level1", args.morphology, 15, args.steps, 1)
+    if args.run:  # the run's champion, with the run's own substrate settings
+        from evolve.loop import load_run
+
+        run = load_run(args.run)
+        genomes, config, morphology = [run.champion], run.neat_config, run.config.morphology
+        threshold, max_weight, what = run.config.threshold, run.config.max_weight, f"champion of {args.run}"
+    else:
+        config = load(args.preset)
+        config.pop_size = args.population
+        genomes = list(neat.Population(config, seed=args.seed).population.values())
+        morphology, threshold, max_weight = args.morphology, 0.2, args.max_weight
+        what = f"generation 0 ({args.preset}, {len(genomes)} genomes)"
+    ev = Evaluator("level1", morphology, 15, args.steps, 1, "processes", threshold, max_weight)
     w = ev.weights(genomes, config)
     flat = torch.cat([w.w_ih.flatten(1), w.w_ho.flatten(1)], 1).numpy()
     x = torch.zeros(len(genomes), 1, w.w_ih.shape[1], dtype=w.w_ih.dtype)
@@ -103,18 +112,27 @@ def expression(args) -> dict:
     out = torch.sigmoid(4.9 * (torch.bmm(h, w.w_ho) + w.b_o[:, None, :]))[:, 0].numpy()
     drive = 2 * out - 1  # wheel drive with nothing in sight
     ahead, turn = drive.mean(1), drive[:, 1] - drive[:, 0]
-    result = {"experiment": "expression", "morphology": args.morphology, "preset": args.preset,
-              "genomes": len(genomes), "expressed": float((flat != 0).mean()),
+    gap = np.abs(out[:, 0] - out[:, 1])
+    result = {"experiment": "expression", "morphology": morphology, "of": what,
+              "max_weight": max_weight, "genomes": len(genomes),
+              "expressed": float((flat != 0).mean()),
               "nothing_expressed": float((np.abs(flat).sum(1) == 0).mean()),
+              # a saturated output is 0 or 1: full reverse or full forward
+              "graded_outputs": float(((out > 0.1) & (out < 0.9)).mean()),
               "blind_forward": float((ahead > 0.2).mean()),
               "blind_backward": float((ahead < -0.2).mean()),
               "blind_spinning": float((np.abs(turn) > 1).mean()),
-              "blind_still": float((np.abs(drive) < 0.2).all(1).mean())}
-    print(f"generation 0 ({args.preset} preset, {len(genomes)} genomes), morphology "
-          f"{args.morphology}: {100 * result['expressed']:.0f} % of substrate weights expressed, "
-          f"{100 * result['nothing_expressed']:.0f} % of genomes express none")
+              "blind_still": float((np.abs(drive) < 0.2).all(1).mean()),
+              # both wheels forward, one slower: the search circle of the tuned reactive baseline
+              "blind_arc": float(((out > 0.55).all(1) & (gap > 0.1) & (gap < 0.45)).mean()),
+              "blind_wheels": out.mean(0).round(3).tolist()}
+    print(f"{what}, morphology {morphology}, max weight {max_weight}: "
+          f"{100 * result['expressed']:.0f} % of substrate weights expressed, "
+          f"{100 * result['nothing_expressed']:.0f} % of genomes express none, "
+          f"{100 * result['graded_outputs']:.0f} % of wheel outputs graded (0.1-0.9)")
     print("with nothing in sight: " + ", ".join(
-        f"{k[6:]} {100 * v:.0f} %" for k, v in result.items() if k.startswith("blind_")))
+        f"{k[6:]} {100 * v:.0f} %" for k, v in result.items()
+        if k.startswith("blind_") and k != "blind_wheels"))
     return result
 
 
@@ -250,10 +268,12 @@ def main() -> None:
     p.add_argument("--lifetimes", type=int, default=5)
     p.add_argument("--population", type=int, default=150)
     p.add_argument("--generations", type=int, default=50, help="direct: CMA-ES generations")
-    p.add_argument("--preset", default="default", choices=PRESETS,
-                   help="noise, expression: neat preset")
+    p.add_argument("--preset", default="default",
+                   help=f"noise, expression: neat preset ({', '.join(PRESETS)}) or config file")
+    p.add_argument("--max-weight", type=float, default=5.0, help="expression: largest substrate weight")
     p.add_argument("--presets", default="paper,default", help="heritability: presets to compare")
-    p.add_argument("--run", default=None, help="noise: a run directory (its last population)")
+    p.add_argument("--run", default=None, help="noise: a run directory (its last population); "
+                   "expression: its champion")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=0, help="worker processes (0: all cores)")
     args = p.parse_args()
