@@ -1,10 +1,148 @@
-"""Binned proximity sensing (the s-bot's IR ring): the nearest surface gap per body-frame sector."""
+"""The s-bot's proximity ring: exact closest-surface gaps in equal body-frame cones, read linearly."""
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
-__all__ = ["binned_proximity"]
+import numba
+import numpy as np
+from numba import prange
+from numpy.typing import ArrayLike
+
+from swarmenv.sensing.geometry import _GEOM_CIRCLE, _GEOM_HALFPLANE, _ray_entry
+
+__all__ = ["binned_proximity", "cone_proximity"]
+
+
+@numba.njit(cache=True, fastmath=False)
+def _fold(out, row, entry, width, half_w, sectors, ray_x, ray_y, geom, px, py, g0, g1, g2,
+          dq, bearing, radius, reach):
+    """Fold one convex object into the ``sectors`` readings ``out[row]`` of a robot at (px, py).
+
+    ``dq`` is the centre-to-closest-point distance, ``bearing`` that point's body-frame
+    bearing; (ray_x, ray_y) are the world directions of the cones' boundary rays, ray s being
+    sector s's clockwise edge, and ``entry`` scratch space for their hits. The closest point
+    of object ∩ cone is the object's own closest point when that lies in the cone, else the
+    first entry of a boundary ray (a point strictly inside the cone would be a local, hence by
+    convexity global, minimiser over the object).
+    """
+    home = math.floor((bearing + half_w) / width) % sectors
+    for s in range(sectors):
+        entry[s] = _ray_entry(geom, px, py, ray_x[s], ray_y[s], g0, g1, g2, 0.0, 0.0)
+    for s in range(sectors):
+        t = dq if s == home else min(entry[s], entry[(s + 1) % sectors])
+        value = 1.0 - max(t - radius, 0.0) / reach
+        if value > out[row, s]:
+            out[row, s] = value
+
+
+@numba.njit(parallel=True, cache=True, fastmath=False)
+def _kernel(xy, ang, present, radius, reach, sectors, width, height, inset,
+            circles, circle_radius, circle_reach):
+    n_worlds, n_robots = ang.shape
+    n_circles = circles.shape[1]
+    out = np.zeros((n_worlds * n_robots, sectors))
+    w = 2.0 * math.pi / sectors
+    half_w = 0.5 * w
+    robot_reach = reach + 2.0 * radius
+    circle_far = circle_reach + radius + circle_radius
+    # walls as half-planes {x : n·x >= c}, their surfaces `inset` inside the arena's edges
+    wall_nx = np.array([1.0, 0.0, -1.0, 0.0])
+    wall_ny = np.array([0.0, 1.0, 0.0, -1.0])
+    wall_c = np.array([width - inset, height - inset, -inset, -inset])
+    # flat over every robot of every world, so one world's few robots still share the cores
+    for row in prange(n_worlds * n_robots):
+        b = row // n_robots
+        i = row % n_robots
+        if not present[b, i]:
+            continue
+        px = xy[b, i, 0]
+        py = xy[b, i, 1]
+        heading = ang[b, i]
+        ray_x = np.empty(sectors)
+        ray_y = np.empty(sectors)
+        entry = np.empty(sectors)
+        for s in range(sectors):
+            ray_x[s] = math.cos(heading + s * w - half_w)
+            ray_y[s] = math.sin(heading + s * w - half_w)
+        for j in range(n_robots + n_circles):
+            if j < n_robots:
+                if j == i or not present[b, j]:
+                    continue
+                cx = xy[b, j, 0]
+                cy = xy[b, j, 1]
+                rc, far, rr = radius, robot_reach, reach
+            else:
+                cx = circles[b, j - n_robots, 0]
+                cy = circles[b, j - n_robots, 1]
+                rc, far, rr = circle_radius, circle_far, circle_reach
+            mx = cx - px
+            my = cy - py
+            dc = math.sqrt(mx * mx + my * my)
+            if dc > far:
+                continue
+            if dc <= rc:  # the centre inside it: touching all round
+                for s in range(sectors):
+                    out[row, s] = 1.0
+                continue
+            _fold(out, row, entry, w, half_w, sectors, ray_x, ray_y, _GEOM_CIRCLE, px, py, cx, cy, rc,
+                  dc - rc, math.atan2(my, mx) - heading, radius, rr)
+        for k in range(4):
+            gap = wall_c[k] - (wall_nx[k] * px + wall_ny[k] * py)
+            if gap - radius > reach:
+                continue
+            if gap <= 0.0:
+                for s in range(sectors):
+                    out[row, s] = 1.0
+                continue
+            _fold(out, row, entry, w, half_w, sectors, ray_x, ray_y, _GEOM_HALFPLANE, px, py,
+                  wall_nx[k], wall_ny[k], gap, gap, math.atan2(wall_ny[k], wall_nx[k]) - heading,
+                  radius, reach)
+    return out.reshape(n_worlds, n_robots, sectors)
+
+
+def cone_proximity(pos: ArrayLike, angle: ArrayLike, radius: float, reach: float,
+                   arena: float | tuple[float, float], sectors: int = 8,
+                   present: ArrayLike | None = None, circles: ArrayLike | None = None,
+                   circle_radius: float = 0.0, reflectivity: float = 1.0,
+                   wall_inset: float = 0.0) -> np.ndarray:
+    """Proximity readings ``[B, R, sectors]`` of disc robots (``pos [B, R, 2]``, ``angle
+    [B, R]``, ``radius``) in the walled square ``[0, arena]²`` or, for ``arena = (width,
+    height)``, the rectangle ``[0, width] × [0, height]``.
+
+    Sector s is the cone of ``2π / sectors`` centred on body-frame bearing ``s · 2π /
+    sectors`` (sector 0 straight ahead, counter-clockwise). Each reads ``1 − d / reach``
+    (clipped to [0, 1]) for the smallest gap d from the robot's rim to any part of another
+    robot, of a wall (surfaces ``wall_inset`` inside the arena's edges) or of a circle inside
+    the cone: a body is seen in every sector that it overlaps. ``circles`` (``[B, K, 2]``,
+    or ``[K, 2]`` for all worlds) are round objects of ``circle_radius``; ``reflectivity``
+    scales the range they are read at (``1 − d / (reflectivity · reach)``), so above 1 they
+    read higher than a robot at the same gap and are seen farther off. Robots not
+    ``present`` (``[B, R]``, default all) are seen by nobody and read 0.
+    """
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    angle = np.ascontiguousarray(angle, dtype=np.float64)
+    if angle.ndim != 2 or pos.shape != (*angle.shape, 2):
+        raise ValueError(f"pos must be [B, R, 2] and angle [B, R], got {pos.shape} and {angle.shape}")
+    if isinstance(sectors, bool) or not isinstance(sectors, int) or sectors < 1:
+        raise ValueError(f"sectors must be a whole number, at least 1; got {sectors!r}")
+    if not (reach > 0 and reflectivity > 0 and circle_radius >= 0):
+        raise ValueError("reach and reflectivity must be positive, circle_radius non-negative")
+    n_worlds = angle.shape[0]
+    width, height = arena if isinstance(arena, tuple) else (arena, arena)
+    alive = (np.ones(angle.shape, dtype=np.bool_) if present is None
+             else np.ascontiguousarray(np.broadcast_to(present, angle.shape), dtype=np.bool_))
+    if circles is None:
+        circles = np.zeros((n_worlds, 0, 2))
+    circles = np.asarray(circles, dtype=np.float64)
+    if circles.ndim == 2:
+        circles = circles[None]
+    if circles.ndim != 3 or circles.shape[2] != 2:
+        raise ValueError(f"circles must be [B, K, 2] or [K, 2], got {circles.shape}")
+    circles = np.ascontiguousarray(np.broadcast_to(circles, (n_worlds, *circles.shape[1:])))
+    return _kernel(pos, angle, alive, float(radius), float(reach), sectors, float(width),
+                   float(height), float(wall_inset), circles, float(circle_radius),
+                   float(reflectivity) * float(reach))
 
 
 def binned_proximity(pos: np.ndarray, angle: np.ndarray, radius: float, reach: float,
