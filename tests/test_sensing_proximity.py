@@ -171,3 +171,20 @@ def test_batches_broadcast_circles_and_bad_shapes_are_refused():
         cone_proximity(xy, np.zeros((2, 1)), R, REACH, 2.0, circles=np.zeros((2, 1, 3)))
     with pytest.raises(ValueError, match="sectors"):
         cone_proximity(xy, np.zeros((2, 1)), R, REACH, 2.0, sectors=0)
+
+
+def test_large_batches_run_threaded_with_the_same_readings(monkeypatch):
+    from swarmenv.sensing import proximity
+
+    rng = np.random.default_rng(5)
+    pos, angle = rng.uniform(0.0, 1.0, (48, 12, 2)), rng.uniform(-4.0, 4.0, (48, 12))
+    kw = dict(present=rng.random((48, 12)) > 0.1, circles=rng.uniform(0.0, 1.0, (48, 2, 2)),
+              circle_radius=0.1, reflectivity=1.5, wall_inset=0.05)
+    threaded = cone_proximity(pos, angle, R, REACH, 1.0, **kw)
+    assert angle.size >= proximity._PARALLEL_ROWS and threaded.any()
+    monkeypatch.setattr(proximity, "_PARALLEL_ROWS", 10**9)
+    np.testing.assert_array_equal(cone_proximity(pos, angle, R, REACH, 1.0, **kw), threaded)
+    np.testing.assert_allclose(threaded[:2], reference(pos[:2], angle[:2], R, REACH, 1.0,
+                                                       present=kw["present"][:2], circles=kw["circles"][:2],
+                                                       circle_radius=0.1, reflectivity=1.5,
+                                                       wall_inset=0.05), atol=1e-9)

@@ -36,69 +36,81 @@ def _fold(out, row, entry, width, half_w, sectors, ray_x, ray_y, geom, px, py, g
             out[row, s] = value
 
 
-@numba.njit(parallel=True, cache=True, fastmath=False)
-def _kernel(xy, ang, present, radius, reach, sectors, width, height, inset,
-            circles, circle_radius, circle_reach):
-    n_worlds, n_robots = ang.shape
-    n_circles = circles.shape[1]
-    out = np.zeros((n_worlds * n_robots, sectors))
+@numba.njit(cache=True, fastmath=False)
+def _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
+           circle_reach):
+    """The readings ``out[row]`` of robot ``row`` (flat over worlds × robots)."""
+    n_robots = ang.shape[1]
+    b = row // n_robots
+    i = row % n_robots
+    if not present[b, i]:
+        return
     w = 2.0 * math.pi / sectors
     half_w = 0.5 * w
-    robot_reach = reach + 2.0 * radius
-    circle_far = circle_reach + radius + circle_radius
-    # walls as half-planes {x : n·x >= c}, their surfaces `inset` inside the arena's edges
-    wall_nx = np.array([1.0, 0.0, -1.0, 0.0])
-    wall_ny = np.array([0.0, 1.0, 0.0, -1.0])
-    wall_c = np.array([width - inset, height - inset, -inset, -inset])
-    # flat over every robot of every world, so one world's few robots still share the cores
-    for row in prange(n_worlds * n_robots):
-        b = row // n_robots
-        i = row % n_robots
-        if not present[b, i]:
+    px = xy[b, i, 0]
+    py = xy[b, i, 1]
+    heading = ang[b, i]
+    ray_x = np.empty(sectors)
+    ray_y = np.empty(sectors)
+    entry = np.empty(sectors)
+    for s in range(sectors):
+        ray_x[s] = math.cos(heading + s * w - half_w)
+        ray_y[s] = math.sin(heading + s * w - half_w)
+    n_circles = circles.shape[1]
+    for j in range(n_robots + n_circles):
+        if j < n_robots:
+            if j == i or not present[b, j]:
+                continue
+            cx = xy[b, j, 0]
+            cy = xy[b, j, 1]
+            rc, rr = radius, reach
+        else:
+            cx = circles[b, j - n_robots, 0]
+            cy = circles[b, j - n_robots, 1]
+            rc, rr = circle_radius, circle_reach
+        mx = cx - px
+        my = cy - py
+        dc = math.sqrt(mx * mx + my * my)
+        if dc - rc - radius > rr:
             continue
-        px = xy[b, i, 0]
-        py = xy[b, i, 1]
-        heading = ang[b, i]
-        ray_x = np.empty(sectors)
-        ray_y = np.empty(sectors)
-        entry = np.empty(sectors)
-        for s in range(sectors):
-            ray_x[s] = math.cos(heading + s * w - half_w)
-            ray_y[s] = math.sin(heading + s * w - half_w)
-        for j in range(n_robots + n_circles):
-            if j < n_robots:
-                if j == i or not present[b, j]:
-                    continue
-                cx = xy[b, j, 0]
-                cy = xy[b, j, 1]
-                rc, far, rr = radius, robot_reach, reach
-            else:
-                cx = circles[b, j - n_robots, 0]
-                cy = circles[b, j - n_robots, 1]
-                rc, far, rr = circle_radius, circle_far, circle_reach
-            mx = cx - px
-            my = cy - py
-            dc = math.sqrt(mx * mx + my * my)
-            if dc > far:
-                continue
-            if dc <= rc:  # the centre inside it: touching all round
-                for s in range(sectors):
-                    out[row, s] = 1.0
-                continue
-            _fold(out, row, entry, w, half_w, sectors, ray_x, ray_y, _GEOM_CIRCLE, px, py, cx, cy, rc,
-                  dc - rc, math.atan2(my, mx) - heading, radius, rr)
-        for k in range(4):
-            gap = wall_c[k] - (wall_nx[k] * px + wall_ny[k] * py)
-            if gap - radius > reach:
-                continue
-            if gap <= 0.0:
-                for s in range(sectors):
-                    out[row, s] = 1.0
-                continue
-            _fold(out, row, entry, w, half_w, sectors, ray_x, ray_y, _GEOM_HALFPLANE, px, py,
-                  wall_nx[k], wall_ny[k], gap, gap, math.atan2(wall_ny[k], wall_nx[k]) - heading,
-                  radius, reach)
-    return out.reshape(n_worlds, n_robots, sectors)
+        if dc <= rc:  # the centre inside it: touching all round
+            out[row, :] = 1.0
+            continue
+        _fold(out, row, entry, w, half_w, sectors, ray_x, ray_y, _GEOM_CIRCLE, px, py, cx, cy, rc,
+              dc - rc, math.atan2(my, mx) - heading, radius, rr)
+    for k in range(walls.shape[0]):  # half-planes {x : n·x >= c}, rows (nx, ny, c)
+        nx = walls[k, 0]
+        ny = walls[k, 1]
+        gap = walls[k, 2] - (nx * px + ny * py)
+        if gap - radius > reach:
+            continue
+        if gap <= 0.0:
+            out[row, :] = 1.0
+            continue
+        _fold(out, row, entry, w, half_w, sectors, ray_x, ray_y, _GEOM_HALFPLANE, px, py,
+              nx, ny, gap, gap, math.atan2(ny, nx) - heading, radius, reach)
+
+
+@numba.njit(cache=True, fastmath=False)
+def _serial(out, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
+            circle_reach):
+    for row in range(out.shape[0]):
+        _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
+               circle_reach)
+
+
+@numba.njit(parallel=True, cache=True, fastmath=False)
+def _parallel(out, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
+              circle_reach):
+    # flat over every robot of every world, so few worlds of many robots still share the cores
+    for row in prange(out.shape[0]):
+        _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
+               circle_reach)
+
+
+_PARALLEL_ROWS = 512
+"""Robots (all worlds together) from which the kernel runs on numba's threads: for fewer,
+starting the threads costs more than the work (and far more on a busy machine)."""
 
 
 def cone_proximity(pos: ArrayLike, angle: ArrayLike, radius: float, reach: float,
@@ -140,9 +152,14 @@ def cone_proximity(pos: ArrayLike, angle: ArrayLike, radius: float, reach: float
     if circles.ndim != 3 or circles.shape[2] != 2:
         raise ValueError(f"circles must be [B, K, 2] or [K, 2], got {circles.shape}")
     circles = np.ascontiguousarray(np.broadcast_to(circles, (n_worlds, *circles.shape[1:])))
-    return _kernel(pos, angle, alive, float(radius), float(reach), sectors, float(width),
-                   float(height), float(wall_inset), circles, float(circle_radius),
-                   float(reflectivity) * float(reach))
+    walls = np.array([[1.0, 0.0, width - wall_inset], [0.0, 1.0, height - wall_inset],
+                      [-1.0, 0.0, -wall_inset], [0.0, -1.0, -wall_inset]])
+    out = np.zeros((angle.size, sectors))
+    kernel = _parallel if angle.size >= _PARALLEL_ROWS else _serial
+    kernel(out, pos, angle, alive, float(radius), float(reach), sectors, walls, circles,
+           float(circle_radius), float(reflectivity) * float(reach))
+    return out.reshape(*angle.shape, sectors)
+
 
 
 def binned_proximity(pos: np.ndarray, angle: np.ndarray, radius: float, reach: float,
