@@ -102,16 +102,27 @@ def test_ground_sensors_see_the_patch_and_bad_actions_are_refused():
         swarmenv.parallel_env("assembly", robotz=3)
 
 
-def test_proximity_sectors_see_robots_and_walls_within_range():
-    env = swarmenv.batched_env("assembly", robots=2)
+def test_proximity_cones_see_robots_and_walls_within_range():
+    env = swarmenv.batched_env("assembly", robots=3)
     env.reset(seed=2)
     core, r = env.core, env.config.bot.radius
-    # robot 0 faces +x with robot 1 5 cm ahead, and the wall 5 cm behind it
-    core.io.place(np.array([[[r + 0.05, 1.0], [3 * r + 0.1, 1.0]]]), np.zeros((1, 2)),
+    wall = 0.05  # the walls' surfaces lie their thickness inside the arena's edges
+    # robot 0 faces +x with robot 1 5 cm ahead and the wall 5 cm behind it; robot 2 touches
+    # robot 1 at a bearing of 70° from robot 1's front
+    x0, x1 = wall + r + 0.05, wall + 3 * r + 0.1
+    at70 = (x1 + 2 * r * math.cos(math.radians(70)), 1.0 + 2 * r * math.sin(math.radians(70)))
+    core.io.place(np.array([[[x0, 1.0], [x1, 1.0], at70]]), np.zeros((1, 3)),
                   np.zeros((1, 0, 2)), np.zeros((1, 0)))
     core._pull()
-    prox = core.observe()[0, 0, 6:14]
+    prox = core.observe()[0, :, 6:14]
     reach = env.config.proximity_range
-    assert prox[0] == pytest.approx(1 - 0.05 / reach, abs=1e-6)  # ahead: the robot
-    assert prox[4] == pytest.approx(1 - 0.05 / reach, abs=1e-6)  # behind: the wall
-    assert prox[2] == 0 and prox[6] == 0  # nothing to the sides within 0.15 m
+    assert prox[0, 0] == pytest.approx(1 - 0.05 / reach, abs=1e-6)  # ahead: the robot
+    assert prox[0, 4] == pytest.approx(1 - 0.05 / reach, abs=1e-6)  # behind: the wall
+    slant = (r + 0.05) / math.cos(math.radians(22.5)) - r  # along the edges of the cones beside it
+    np.testing.assert_allclose(prox[0, [3, 5]], 1 - slant / reach, atol=1e-6)
+    assert prox[0, [2, 6, 7]].tolist() == [0] * 3  # nothing else to the sides within 0.15 m
+    gap2 = math.dist(at70, (x0, 1.0)) - 2 * r  # robot 2, its closest point 28° to the left
+    assert prox[0, 1] == pytest.approx(1 - gap2 / reach, abs=1e-6)
+    # robot 2's body overlaps robot 1's cones at 45° and 90°; robot 1 sees robot 0 behind it
+    assert prox[1, 2] == pytest.approx(1.0, abs=1e-6) and prox[1, 1] > 0.9 and prox[1, 0] == 0
+    assert prox[1, 4] == pytest.approx(1 - 0.05 / reach, abs=1e-6)

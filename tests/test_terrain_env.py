@@ -241,11 +241,19 @@ def test_ground_codes_light_bearing_and_object_reading():
     obs = core.observe()[0]
     assert obs[:, OBJECT].tolist() == [1, 0, 0, 0, 1, 0]
     assert obs[:, FALLEN].tolist() == [0] * 6
-    # the proximity ring sees the walls of the 8 m × 2 m arena: a robot 5 cm from the far side
-    core.place(np.array([[[4.6, T.width - SPEC.radius - 0.05], [3.0, 0.3], [3.0, 0.6], [3.0, 0.9],
-                          [3.0, 1.2], [0.5, 1.0]]]), np.zeros((1, 6)))
-    prox = core.observe()[0, 0, 6:14]
-    assert prox[2] == pytest.approx(1 - 0.05 / 0.15, abs=1e-6) and prox[0] == 0 and prox[4] == 0
+    # the proximity ring sees the walls of the 8 m × 2 m arena: robot 0 5 cm from the far
+    # wall's surface (5 cm inside the edge); the objects: robots 1 and 2 5 cm from object 0,
+    # facing it and beside it, robot 3 (fallen) in front of robot 4
+    beside = off(0.05, math.pi / 2)
+    core.place(np.array([[[4.6, T.width - 0.05 - SPEC.radius - 0.05], off(0.05, 0.0), beside,
+                          [3.0, 1.0], [3.0 - 2 * SPEC.radius - 0.05, 1.0], [0.5, 1.0]]]), np.zeros((1, 6)))
+    prox = core.observe()[0, :, 6:14]
+    assert prox[0, 2] == pytest.approx(1 - 0.05 / 0.15, abs=1e-6) and prox[0, 0] == prox[0, 4] == 0
+    assert prox[1, 0] == pytest.approx(1 - 0.05 / 0.15, abs=1e-6) and prox[1, 1] > 0 and prox[1, 4] == 0
+    assert prox[2, 2] == pytest.approx(1 - 0.05 / 0.15, abs=1e-6) and prox[2, 0] == 0
+    assert prox[4, 0] == pytest.approx(1 - 0.05 / 0.15, abs=1e-6)
+    core.falls.fallen[0, 3] = True
+    assert core.observe()[0, 4, 6:14].tolist() == [0] * 8 and not core.observe()[0, 3, 6:14].any()
 
 
 def test_start_zone_config_and_layouts():

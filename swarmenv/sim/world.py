@@ -41,6 +41,7 @@ class World:
                  walls: bool = True) -> None:
         self.width = float(width)
         self.height = float(height)
+        self.wall_thickness = float(wall_thickness)
         # Control bodies live in a space that is never stepped: their joints only read their
         # velocity (anchors at the centre, max_bias 0), and many worlds can share one such
         # space so that all their drives are set in one bulk call.

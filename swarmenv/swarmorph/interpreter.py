@@ -371,6 +371,13 @@ class ScriptController:
         green = _lit(cam, GREEN, first=True)
         return (green[0], cam) if len(green) else None
 
+    def _robot_ahead(self, cam: np.ndarray) -> bool:
+        """Whether a robot's lit LED is in front within 5 cm of my rim: what tells a robot in
+        the way from an object or a wall, which the proximity cones see too (a robot whose rim
+        is 3.75 cm from mine has an LED within 4.5 cm of my rim)."""
+        near = (cam[:, 0] > 0) & (cam[:, 1] < self.config.bot.radius + 0.05)
+        return bool((near & (np.abs(cam[:, 2]) < math.pi / 2)).any())
+
     def _approach(self, robot: _Robot, o: np.ndarray, rng, action: np.ndarray) -> None:
         """Go round to the front of the closest open slot and drive into it head-on, the
         gripper closed; wander while no slot is in view."""
@@ -417,7 +424,7 @@ class ScriptController:
                 self._wheels(action, 0.0, 0.0)
                 return
             prox = o[6:14]
-            if max(prox[0], prox[1], prox[7]) > 0.75:  # someone in the way: give way
+            if prox[0] > 0.75 and self._robot_ahead(cam):  # someone in the way: give way
                 side = 1.0 if prox[7] + prox[6] >= prox[1] + prox[2] else -1.0
                 self._wheels(action, 0.0, 2.0 * side)
                 return

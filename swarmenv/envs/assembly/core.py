@@ -11,7 +11,7 @@ import pymunk
 
 from swarmenv.envs.assembly.config import SBotSwarmConfig
 from swarmenv.sensing.camera import camera
-from swarmenv.sensing.proximity import binned_proximity
+from swarmenv.sensing.proximity import cone_proximity
 from swarmenv.sim.batch import WorldBatch
 from swarmenv.sim.drive import wheel_velocities
 from swarmenv.sim.messaging import Links
@@ -220,11 +220,10 @@ class AssemblyCore:
         return np.stack([np.cos(-self.angle), np.sin(-self.angle)], -1)
 
     def _proximity(self) -> np.ndarray:
-        """The 8 proximity sectors ``[B, R, 8]``: other robots and the square arena's walls."""
+        """The 8 proximity cones ``[B, R, 8]``: other robots and the square arena's walls."""
         cfg = self.config
-        # the binned ring, not the exact cone sensor: the interpreter's thresholds are tuned
-        # to it, and swapping it changes the morphology success rates
-        return binned_proximity(self.pos, self.angle, cfg.bot.radius, cfg.proximity_range, cfg.arena)
+        return cone_proximity(self.pos, self.angle, cfg.bot.radius, cfg.proximity_range, cfg.arena,
+                              wall_inset=self.worlds[0].wall_thickness)
 
     def _parts(self) -> list[np.ndarray]:
         """The observation's parts ``[B, R, ...]``, in order (see :meth:`observe`)."""

@@ -16,7 +16,8 @@ for the robot that gripped me last and one for the robot I grip. NaN raises ``Va
 ## Observation space
 Per agent ``Box(-inf, inf, (115,), float32)`` with the default 24 camera entries: ground
 sensors (front, back, left, right; 1 on the dark patch), light bearing (cos, sin), 8
-proximity sectors (1 at contact, 0 at 0.15 m or more), the camera's closest lit sectors
+proximity cones of 45° (the closest part of a robot or wall in each: 1 at contact, 0 at
+0.15 m or more), the camera's closest lit sectors
 (present, range m, bearing rad, colour), gripper (gripping, robots gripping me), symbols
 received this step (+1; from the robot I grip, from those gripping me), symbols queued.
 

@@ -40,6 +40,8 @@ class TerrainEnvConfig(SBotSwarmConfig):
     """An object is detected ahead when its rim is within this distance (m) of the robot's rim."""
     object_cone: float = math.radians(30.0)
     """...and the bearing of its centre within this angle (radians) of the robot's front."""
+    object_reflectivity: float = 1.0
+    """The proximity sensors read an object at gap d as a robot at gap d / this (> 1: reflective)."""
     push_distance: float = 0.3
     """An object counts as pushed once its centre has moved this far (m) toward the light (+x)."""
     push_reward: float = 1.0
@@ -51,7 +53,7 @@ class TerrainEnvConfig(SBotSwarmConfig):
             raise TypeError(f"terrain must be a TerrainConfig, got {type(self.terrain).__name__}")
         if not isinstance(self.foot, FootSpec):
             raise TypeError(f"foot must be a FootSpec, got {type(self.foot).__name__}")
-        for name in ("object_range", "object_cone", "push_distance"):
+        for name in ("object_range", "object_cone", "object_reflectivity", "push_distance"):
             self._positive(name)
         for name in ("start_margin", "start_gap", "heading_noise", "push_reward"):
             value = getattr(self, name)

@@ -9,7 +9,7 @@ import pymunk
 
 from swarmenv.envs.assembly.core import ACTION_SIZE, IDLE, AssemblyCore
 from swarmenv.envs.terrain.config import TerrainEnvConfig
-from swarmenv.sensing.proximity import binned_proximity
+from swarmenv.sensing.proximity import cone_proximity
 from swarmenv.sim.batch import WorldBatch
 from swarmenv.sim.support import Falls
 from swarmenv.sim.terrain import build_terrain, light_bearing, make_world
@@ -126,9 +126,13 @@ class TerrainCore(AssemblyCore):
         return np.stack([np.cos(bearing), np.sin(bearing)], -1)
 
     def _proximity(self) -> np.ndarray:
+        """The 8 proximity cones ``[B, R, 8]``: standing robots, the walls and the objects."""
         cfg = self.config
-        return binned_proximity(self.pos, self.angle, cfg.bot.radius, cfg.proximity_range,
-                                (cfg.terrain.length, cfg.terrain.width), present=~self.falls.fallen)
+        return cone_proximity(self.pos, self.angle, cfg.bot.radius, cfg.proximity_range,
+                              (cfg.terrain.length, cfg.terrain.width), present=~self.falls.fallen,
+                              circles=self.objects, circle_radius=cfg.terrain.object_diameter / 2,
+                              reflectivity=cfg.object_reflectivity,
+                              wall_inset=self.worlds[0].wall_thickness)
 
     def object_ahead(self) -> np.ndarray:
         """Whether an object is detected ahead ``[B, R]``: its rim within ``object_range`` of

@@ -26,8 +26,9 @@ Per agent ``Box(-inf, inf, (21 + 4·camera_seen,), float32)``, 117 values with t
 - ``[0:4]`` ground codes under the front, back, left and right sensors (at the rim):
   0 floor, 1 hole, 2 reflective floor, 3 left-pipe bar code, 4 right-pipe bar code, 5 pipe;
 - ``[4:6]`` cos and sin of the light's bearing in the robot's frame;
-- ``[6:14]`` 8 proximity sectors, sector 0 ahead, counter-clockwise (1 at contact, 0 at
-  ``proximity_range`` or more; other standing robots and the walls);
+- ``[6:14]`` 8 proximity cones of 45°, sector 0 ahead, counter-clockwise (1 at contact, 0 at
+  ``proximity_range`` or more, for the closest part of a standing robot, a wall or an object
+  inside the cone; objects read as robots at their gap / ``object_reflectivity``);
 - ``[14:14+4k]`` the camera's closest lit LED sectors (present, range m, bearing rad, colour);
 - ``[14+4k:16+4k]`` gripper (gripping, robots gripping me);
 - ``[16+4k:18+4k]`` symbols received this step + 1 (from the robot I grip, from those gripping me);
