@@ -1,42 +1,161 @@
-"""Binned proximity sensing (the s-bot's IR ring): the nearest surface gap per body-frame sector."""
+"""The s-bot's proximity ring: exact closest-surface gaps in equal body-frame cones, read linearly."""
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
+from numba import prange
+from numpy.typing import ArrayLike
 
-__all__ = ["binned_proximity"]
+from swarmenv.sensing.geometry import _GEOM_CIRCLE, _GEOM_HALFPLANE, _ray_entry
+
+__all__ = ["cone_proximity"]
 
 
-def binned_proximity(pos: np.ndarray, angle: np.ndarray, radius: float, reach: float,
-                     arena: float | tuple[float, float], sectors: int = 8,
-                     present: np.ndarray | None = None) -> np.ndarray:
-    """Proximity readings ``[B, R, sectors]`` of disc robots in a walled arena, the square
-    ``[0, arena]²`` or, for ``arena = (width, height)``, the rectangle ``[0, width] × [0,
-    height]``: 1 at contact, falling linearly to 0 at a surface gap of ``reach``.
+@numba.njit(cache=True, fastmath=False)
+def _fold(out, row, entry, width, half_w, sectors, ray_x, ray_y, geom, px, py, g0, g1, g2,
+          dq, bearing, radius, reach):
+    """Fold one convex object into the ``sectors`` readings ``out[row]`` of a robot at (px, py).
 
-    Each other robot and each wall counts in the one sector that holds the bearing of its
-    centre (or of the wall's normal), sector 0 straight ahead, counter-clockwise. A coarser
-    model than the exact cone sensor of :mod:`swarmenv.sensing.geometry`: a robot beside a
-    sector's edge is seen only in the sector its centre falls in. Robots not ``present``
-    (``[B, R]``, default all) are seen by nobody.
+    ``dq`` is the centre-to-closest-point distance, ``bearing`` that point's body-frame
+    bearing; (ray_x, ray_y) are the world directions of the cones' boundary rays, ray s being
+    sector s's clockwise edge, and ``entry`` scratch space for their hits. The closest point
+    of object ∩ cone is the object's own closest point when that lies in the cone, else the
+    first entry of a boundary ray (a point strictly inside the cone would be a local, hence by
+    convexity global, minimiser over the object).
     """
-    width, height = arena if isinstance(arena, tuple) else (arena, arena)
-    rel = pos[:, None, :, :] - pos[:, :, None, :]
-    gap = np.linalg.norm(rel, axis=-1) - 2 * radius
-    n = pos.shape[1]
-    gap[:, np.arange(n), np.arange(n)] = np.inf
-    if present is not None:
-        gap = np.where(np.asarray(present, dtype=bool)[:, None, :], gap, np.inf)
-    bearing = np.arctan2(rel[..., 1], rel[..., 0]) - angle[..., None]
-    walls = np.stack([width - pos[..., 0], height - pos[..., 1], pos[..., 0], pos[..., 1]],
-                     -1) - radius  # +x, +y, −x, −y
-    wall_bearing = np.array([0.0, np.pi / 2, np.pi, -np.pi / 2]) - angle[..., None]
-    gaps = np.concatenate([gap, walls], -1)
-    bearings = np.concatenate([bearing, wall_bearing], -1)
-    width = 2 * np.pi / sectors
-    sector = np.mod(np.rint(bearings / width), sectors).astype(np.int64)
-    value = np.clip(1.0 - gaps / reach, 0.0, 1.0)
-    out = np.zeros((*pos.shape[:2], sectors))
+    home = math.floor((bearing + half_w) / width) % sectors
     for s in range(sectors):
-        out[..., s] = np.where(sector == s, value, 0.0).max(-1)
-    return out
+        entry[s] = _ray_entry(geom, px, py, ray_x[s], ray_y[s], g0, g1, g2, 0.0, 0.0)
+    for s in range(sectors):
+        t = dq if s == home else min(entry[s], entry[(s + 1) % sectors])
+        value = 1.0 - max(t - radius, 0.0) / reach
+        if value > out[row, s]:
+            out[row, s] = value
+
+
+@numba.njit(cache=True, fastmath=False)
+def _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
+           circle_reach):
+    """The readings ``out[row]`` of robot ``row`` (flat over worlds × robots)."""
+    n_robots = ang.shape[1]
+    b = row // n_robots
+    i = row % n_robots
+    if not present[b, i]:
+        return
+    w = 2.0 * math.pi / sectors
+    half_w = 0.5 * w
+    px = xy[b, i, 0]
+    py = xy[b, i, 1]
+    heading = ang[b, i]
+    ray_x = np.empty(sectors)
+    ray_y = np.empty(sectors)
+    entry = np.empty(sectors)
+    for s in range(sectors):
+        ray_x[s] = math.cos(heading + s * w - half_w)
+        ray_y[s] = math.sin(heading + s * w - half_w)
+    n_circles = circles.shape[1]
+    for j in range(n_robots + n_circles):
+        if j < n_robots:
+            if j == i or not present[b, j]:
+                continue
+            cx = xy[b, j, 0]
+            cy = xy[b, j, 1]
+            rc, rr = radius, reach
+        else:
+            cx = circles[b, j - n_robots, 0]
+            cy = circles[b, j - n_robots, 1]
+            rc, rr = circle_radius, circle_reach
+        mx = cx - px
+        my = cy - py
+        dc = math.sqrt(mx * mx + my * my)
+        if dc - rc - radius > rr:
+            continue
+        if dc <= rc:  # the centre inside it: touching all round
+            out[row, :] = 1.0
+            continue
+        _fold(out, row, entry, w, half_w, sectors, ray_x, ray_y, _GEOM_CIRCLE, px, py, cx, cy, rc,
+              dc - rc, math.atan2(my, mx) - heading, radius, rr)
+    for k in range(walls.shape[0]):  # half-planes {x : n·x >= c}, rows (nx, ny, c)
+        nx = walls[k, 0]
+        ny = walls[k, 1]
+        gap = walls[k, 2] - (nx * px + ny * py)
+        if gap - radius > reach:
+            continue
+        if gap <= 0.0:
+            out[row, :] = 1.0
+            continue
+        _fold(out, row, entry, w, half_w, sectors, ray_x, ray_y, _GEOM_HALFPLANE, px, py,
+              nx, ny, gap, gap, math.atan2(ny, nx) - heading, radius, reach)
+
+
+@numba.njit(cache=True, fastmath=False)
+def _serial(out, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
+            circle_reach):
+    for row in range(out.shape[0]):
+        _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
+               circle_reach)
+
+
+@numba.njit(parallel=True, cache=True, fastmath=False)
+def _parallel(out, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
+              circle_reach):
+    # flat over every robot of every world, so few worlds of many robots still share the cores
+    for row in prange(out.shape[0]):
+        _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
+               circle_reach)
+
+
+_PARALLEL_ROWS = 512
+"""Robots (all worlds together) from which the kernel runs on numba's threads: for fewer,
+starting the threads costs more than the work (and far more on a busy machine)."""
+
+
+def cone_proximity(pos: ArrayLike, angle: ArrayLike, radius: float, reach: float,
+                   arena: float | tuple[float, float], sectors: int = 8,
+                   present: ArrayLike | None = None, circles: ArrayLike | None = None,
+                   circle_radius: float = 0.0, reflectivity: float = 1.0,
+                   wall_inset: float = 0.0) -> np.ndarray:
+    """Proximity readings ``[B, R, sectors]`` of disc robots (``pos [B, R, 2]``, ``angle
+    [B, R]``, ``radius``) in the walled square ``[0, arena]²`` or, for ``arena = (width,
+    height)``, the rectangle ``[0, width] × [0, height]``.
+
+    Sector s is the cone of ``2π / sectors`` centred on body-frame bearing ``s · 2π /
+    sectors`` (sector 0 straight ahead, counter-clockwise). Each reads ``1 − d / reach``
+    (clipped to [0, 1]) for the smallest gap d from the robot's rim to any part of another
+    robot, of a wall (surfaces ``wall_inset`` inside the arena's edges) or of a circle inside
+    the cone: a body is seen in every sector that it overlaps. ``circles`` (``[B, K, 2]``,
+    or ``[K, 2]`` for all worlds) are round objects of ``circle_radius``; ``reflectivity``
+    scales the range they are read at (``1 − d / (reflectivity · reach)``), so above 1 they
+    read higher than a robot at the same gap and are seen farther off. Robots not
+    ``present`` (``[B, R]``, default all) are seen by nobody and read 0.
+    """
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    angle = np.ascontiguousarray(angle, dtype=np.float64)
+    if angle.ndim != 2 or pos.shape != (*angle.shape, 2):
+        raise ValueError(f"pos must be [B, R, 2] and angle [B, R], got {pos.shape} and {angle.shape}")
+    if isinstance(sectors, bool) or not isinstance(sectors, int) or sectors < 1:
+        raise ValueError(f"sectors must be a whole number, at least 1; got {sectors!r}")
+    if not (reach > 0 and reflectivity > 0 and circle_radius >= 0):
+        raise ValueError("reach and reflectivity must be positive, circle_radius non-negative")
+    n_worlds = angle.shape[0]
+    width, height = arena if isinstance(arena, tuple) else (arena, arena)
+    alive = (np.ones(angle.shape, dtype=np.bool_) if present is None
+             else np.ascontiguousarray(np.broadcast_to(present, angle.shape), dtype=np.bool_))
+    if circles is None:
+        circles = np.zeros((n_worlds, 0, 2))
+    circles = np.asarray(circles, dtype=np.float64)
+    if circles.ndim == 2:
+        circles = circles[None]
+    if circles.ndim != 3 or circles.shape[2] != 2:
+        raise ValueError(f"circles must be [B, K, 2] or [K, 2], got {circles.shape}")
+    circles = np.ascontiguousarray(np.broadcast_to(circles, (n_worlds, *circles.shape[1:])))
+    walls = np.array([[1.0, 0.0, width - wall_inset], [0.0, 1.0, height - wall_inset],
+                      [-1.0, 0.0, -wall_inset], [0.0, -1.0, -wall_inset]])
+    out = np.zeros((angle.size, sectors))
+    kernel = _parallel if angle.size >= _PARALLEL_ROWS else _serial
+    kernel(out, pos, angle, alive, float(radius), float(reach), sectors, walls, circles,
+           float(circle_radius), float(reflectivity) * float(reach))
+    return out.reshape(*angle.shape, sectors)
