@@ -36,8 +36,9 @@ def _run_parser() -> argparse.ArgumentParser:
     p.add_argument("--validation-top", type=int, default=3, metavar="K",
                    help="best genomes of each generation scored on its held-out layouts, with the "
                         "champion")
-    p.add_argument("--max-weight", type=float, default=5.0,
-                   help="largest substrate weight (the CPPN's output scale)")
+    p.add_argument("--max-weight", type=float, default=EvolveConfig.max_weight,
+                   help="largest substrate weight (the CPPN's output scale; default 1.5, the "
+                        "spec's 5.0 saturates the network)")
     p.add_argument("--threshold", type=float, default=0.2,
                    help="CPPN expression threshold: links with |w| below it are absent")
     p.add_argument("--carry-fitness", action=argparse.BooleanOptionalAction, default=False,

@@ -65,8 +65,8 @@ class EvolveConfig:
     """A neat-python config file, or a shipped preset ('default', 'paper'); None is 'default'."""
     threshold: float = 0.2
     """CPPN expression threshold: links with |w| below it are absent."""
-    max_weight: float = 5.0
-    """Largest substrate weight."""
+    max_weight: float = 1.5
+    """Largest substrate weight (the spec's 5.0 saturates the steepened sigmoid; docs/hyperneat.md)."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "morphology", str(self.morphology))

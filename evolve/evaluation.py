@@ -50,7 +50,7 @@ class Evaluator:
     """
 
     def __init__(self, task: str, morphology: str, robots: int, steps: int, workers: int = 1,
-                 backend: str = "processes", threshold: float = 0.2, max_weight: float = 5.0) -> None:
+                 backend: str = "processes", threshold: float = 0.2, max_weight: float = 1.5) -> None:
         self.env_id = f"construction-{task}"
         self.morphology = env_morphology(morphology)
         self.coadaptive = get(morphology).enabled is not None

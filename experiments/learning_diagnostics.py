@@ -35,6 +35,7 @@ import numpy as np
 import torch
 from scipy import stats
 
+from evolve.config import EvolveConfig
 from evolve.evaluation import Evaluator, generation_seeds
 from evolve.reevaluate import REEVALUATION_STREAM, baseline_lifetimes
 from hyperneat.neat_config import PRESETS, load
@@ -42,6 +43,16 @@ from hyperneat.substrate import SubstrateWeights
 
 NOISE_STREAM = 500_000
 """Layout streams of these diagnostics: apart from training, held-out and re-evaluation ones."""
+
+
+def _scale(args) -> tuple[float, float]:
+    """The expression threshold and weight scale: the run's, or 0.2 and ``--max-weight``."""
+    if args.run:
+        from evolve.loop import load_run
+
+        cfg = load_run(args.run).config
+        return cfg.threshold, cfg.max_weight
+    return 0.2, args.max_weight
 
 
 def _population(args) -> tuple[list[neat.DefaultGenome], neat.Config, str]:
@@ -63,7 +74,8 @@ def _population(args) -> tuple[list[neat.DefaultGenome], neat.Config, str]:
 
 def noise(args) -> dict:
     genomes, config, what = _population(args)
-    with Evaluator(args.task, args.morphology, 15, args.steps, args.workers) as ev:
+    with Evaluator(args.task, args.morphology, 15, args.steps, args.workers, "processes",
+                   *_scale(args)) as ev:
         a, _ = ev.evaluate(genomes, config, generation_seeds(args.seed, NOISE_STREAM, args.lifetimes))
         b, _ = ev.evaluate(genomes, config, generation_seeds(args.seed, NOISE_STREAM + 1, args.lifetimes))
     a, b = a.mean(axis=1), b.mean(axis=1)
@@ -188,7 +200,8 @@ def heritability(args) -> dict:
         config = load(preset)
         config.pop_size = args.population
         genomes = list(neat.Population(config, seed=args.seed).population.values())
-        with Evaluator(args.task, args.morphology, 15, args.steps, args.workers) as ev:
+        with Evaluator(args.task, args.morphology, 15, args.steps, args.workers, "processes",
+                       0.2, args.max_weight) as ev:
             a, _ = ev.evaluate(genomes, config, generation_seeds(args.seed, NOISE_STREAM, args.lifetimes))
             parents = [genomes[i] for i in np.argsort(-a.mean(axis=1))[:30]]
             seeds_b = generation_seeds(args.seed, NOISE_STREAM + 1, args.lifetimes)
@@ -221,7 +234,8 @@ def direct(args) -> dict:
         import cma
     except ImportError as exc:
         raise SystemExit("the direct experiment needs CMA-ES: pip install cma") from exc
-    ev = Evaluator(args.task, args.morphology, 15, args.steps, args.workers)
+    ev = Evaluator(args.task, args.morphology, 15, args.steps, args.workers, "processes",
+                   0.2, args.max_weight)
     n = ev.substrate.n_inputs
     sizes = (n * n, n, 2 * n, 2)
     bound = ev.substrate.max_weight
@@ -270,7 +284,8 @@ def main() -> None:
     p.add_argument("--generations", type=int, default=50, help="direct: CMA-ES generations")
     p.add_argument("--preset", default="default",
                    help=f"noise, expression: neat preset ({', '.join(PRESETS)}) or config file")
-    p.add_argument("--max-weight", type=float, default=5.0, help="expression: largest substrate weight")
+    p.add_argument("--max-weight", type=float, default=EvolveConfig.max_weight,
+                   help="largest substrate weight (direct: the bound of the CMA-ES search)")
     p.add_argument("--presets", default="paper,default", help="heritability: presets to compare")
     p.add_argument("--run", default=None, help="noise: a run directory (its last population); "
                    "expression: its champion")

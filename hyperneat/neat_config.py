@@ -10,6 +10,7 @@ import neat
 from neat.genes import DefaultConnectionGene, DefaultNodeGene
 
 from hyperneat.genome import CoAdaptiveGenome, CPPNGenome
+from hyperneat.species import CappedSpeciesSet
 
 __all__ = ["CPPN_INPUTS", "PRESETS", "NeatConfigError", "default_path", "load", "preset_path"]
 
@@ -106,6 +107,8 @@ def load(path: str | Path | None = None, coadaptive: bool | None = None) -> neat
                              neat.DefaultStagnation, str(path))
     except Exception as exc:  # neat raises bare Exception/RuntimeError for bad values
         raise NeatConfigError(f"neat config {path} is invalid: {exc}") from exc
+    # parsed from [DefaultSpeciesSet] like the genome below; only small populations differ
+    config.species_set_type = CappedSpeciesSet
     if genome_type is neat.DefaultGenome:
         # neat.Config reads the section named after the genome class, so parse [DefaultGenome]
         # with it and then breed CPPNGenome, which only changes how new genomes are keyed

@@ -146,7 +146,8 @@ def test_reevaluate_and_replay(run_m3: Path, tmp_path: Path):
     for m in ("1", "3"):
         env = swarmenv.batched_env("construction-level3", n_worlds=3, morphology=env_morphology(m),
                                    lifetime=60)
-        w = Substrate(m).weights([TorchCPPN(run.champion, run.neat_config)])
+        w = Substrate(m, run.config.threshold, run.config.max_weight).weights(
+            [TorchCPPN(run.champion, run.neat_config)])
         own = run_lifetimes(env, SubstrateController(w, [0, 0, 0]), seed=seeds).fitness
         got = table[(table.controller == "champion") & (table.morphology == m)].fitness
         np.testing.assert_allclose(got, own)
@@ -347,9 +348,11 @@ def test_evolution_runs_its_tasks_preset_unless_told_otherwise(tmp_path: Path):
     run = evolve.run(config, tmp_path / "watson", progress=False)
     recorded = (tmp_path / "watson" / "config.toml").read_text()
     assert "steps = 120" in recorded and "robots = 30" in recorded
+    assert "max_weight = 1.5" in recorded  # the trainer's scale, not the spec's 5.0
     # the champion's fitness is what the watson preset itself gives, untouched
     env = swarmenv.batched_env("construction-watson", n_worlds=2, morphology="sectors-3-r20")
-    w = Substrate("sectors-3-r20").weights([TorchCPPN(run.champion, run.neat_config)])
+    w = Substrate("sectors-3-r20", config.threshold, config.max_weight).weights(
+        [TorchCPPN(run.champion, run.neat_config)])
     fit = run_lifetimes(env, SubstrateController(w, [0, 0]), seed=training_seeds(config, 0))
     assert run.champion.fitness == pytest.approx(fit.fitness.mean())
 

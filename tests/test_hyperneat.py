@@ -39,7 +39,8 @@ def test_shipped_config_states_the_values_that_matter(coadaptive: bool, preset: 
     assert "initial_connection" in path.read_text()  # stated, not left to neat's silent default
     c = load(preset, coadaptive=coadaptive)
     g = c.genome_config
-    assert (g.num_inputs, g.num_outputs, g.num_hidden, g.feed_forward) == (8, 2, 0, True)
+    hidden = 0 if preset == "paper" else 3  # the paper's minimal start; ours can read the sensor type
+    assert (g.num_inputs, g.num_outputs, g.num_hidden, g.feed_forward) == (8, 2, hidden, True)
     assert g.initial_connection == "full_direct"
     if preset == "paper":  # Putter & Nitschke's rates
         assert (g.node_add_prob, g.conn_add_prob, g.conn_delete_prob) == (0.25, 0.8, 0.002)
@@ -59,7 +60,7 @@ def test_shipped_config_states_the_values_that_matter(coadaptive: bool, preset: 
         assert g.sensor_flags_always_on == (10,)
 
 
-def test_the_presets_differ_only_in_mutation_rates():
+def test_the_presets_differ_only_in_mutation_rates_and_the_initial_cppn():
     def values(path):
         return {k: v for line in path.read_text().splitlines() if "=" in line
                 and not line.startswith("#") for k, v in [map(str.strip, line.split("=", 1))]}
@@ -70,33 +71,31 @@ def test_the_presets_differ_only_in_mutation_rates():
         assert {k for k in a if a[k] != b[k]} == {
             "node_add_prob", "conn_add_prob", "activation_mutate_rate", "bias_mutate_power",
             "bias_replace_rate", "weight_mutate_power", "weight_replace_rate",
-            "compatibility_threshold"}
+            "compatibility_threshold", "num_hidden"}
     with pytest.raises(NeatConfigError, match="unknown neat config preset 'fast'; valid: default, paper"):
         preset_path("fast")
 
 
 @pytest.mark.parametrize("coadaptive", [False, True])
 def test_the_default_preset_keeps_about_ten_percent_elites(coadaptive: bool):
-    """neat-python's elitism counts per species: the speciation threshold sets the share."""
+    """neat-python's elitism counts per species: the speciation threshold sets the share (the
+    first population, with its three hidden nodes, holds 8-12 species: 11-16 % elites)."""
     for seed in (0, 1, 2):
         c = load(coadaptive=coadaptive)
         n = len(neat.Population(c, seed=seed).species.species)
-        assert 0.07 <= c.reproduction_config.elitism * n / c.pop_size <= 0.14, (seed, n)
+        assert 0.07 <= c.reproduction_config.elitism * n / c.pop_size <= 0.17, (seed, n)
     paper = load("paper", coadaptive=coadaptive)
     n = len(neat.Population(paper, seed=0).species.species)
     assert paper.reproduction_config.elitism * n / paper.pop_size < 0.04  # why it changed
 
 
 @pytest.mark.parametrize("coadaptive", [False, True])
-def test_initial_hidden_nodes_are_shared_genes_that_speciation_can_group(tmp_path: Path,
-                                                                          coadaptive: bool):
+def test_initial_hidden_nodes_are_shared_genes_that_speciation_can_group(coadaptive: bool):
     """With neat-python's own keys every genome's initial hidden nodes are new genes, so all
     are disjoint and each genome is a species of its own; ours share keys 2..4."""
-    text = default_path(coadaptive).read_text().replace(
-        "num_hidden              = 0", "num_hidden              = 3")
-    path = tmp_path / "hidden.ini"
-    path.write_text(text)
+    path = default_path(coadaptive)  # the shipped presets start with three hidden nodes
     c = load(path)
+    assert c.genome_config.num_hidden == 3
     assert issubclass(c.genome_type, neat.DefaultGenome)
     pop = neat.Population(c, seed=0)
     assert {frozenset(g.nodes) for g in pop.population.values()} == {frozenset({0, 1, 2, 3, 4})}
@@ -110,6 +109,32 @@ def test_initial_hidden_nodes_are_shared_genes_that_speciation_can_group(tmp_pat
     if stock is not None:  # the failure this prevents
         keys = [frozenset(g.nodes) for g in neat.Population(stock, seed=0).population.values()]
         assert len(set(keys)) == len(keys)
+
+
+def test_a_small_population_never_holds_more_species_than_it_can_fill():
+    """neat-python stops a run whose species cannot each get min_species_size children; the
+    capped species set merges the smallest species instead, and leaves large populations be."""
+    def fitness(genomes, config):
+        for _, g in genomes:
+            g.fitness = random.Random(g.key).random()
+
+    stock = load()
+    stock.pop_size, stock.species_set_type = 6, neat.DefaultSpeciesSet
+    with pytest.raises(RuntimeError, match="less than num_species"):
+        neat.Population(stock, seed=2).run(fitness, 5)
+    capped = load()
+    capped.pop_size = 6
+    pop = neat.Population(capped, seed=2)
+    for _ in range(5):
+        pop.run(fitness, 1)
+        assert 1 <= len(pop.species.species) <= 3
+        assert sorted(pop.species.genome_to_species) == sorted(pop.population)
+        assert sum(len(s.members) for s in pop.species.species.values()) == 6
+    big, plain = load(), load()
+    plain.species_set_type = neat.DefaultSpeciesSet
+    a, b = neat.Population(big, seed=1).species, neat.Population(plain, seed=1).species
+    assert {k: sorted(s.members) for k, s in a.species.items()} == \
+        {k: sorted(s.members) for k, s in b.species.items()}
 
 
 def test_each_species_best_genomes_survive_unchanged():
