@@ -130,12 +130,22 @@ class EvolveConfig:
         return [f.name for f in dataclasses.fields(cls)]
 
     @classmethod
-    def from_dict(cls, values: dict[str, Any]) -> EvolveConfig:
-        """Settings from a mapping; unknown keys are errors that list the valid ones."""
+    def from_dict(cls, values: dict[str, Any], recorded: bool = False) -> EvolveConfig:
+        """Settings from a mapping; unknown keys are errors that list the valid ones.
+
+        ``recorded``: the settings a run directory recorded. Its neat config file may since
+        have moved (the directory copied to a cluster); the run reads its own copy,
+        ``neat.ini``, so the name is kept as recorded and not checked.
+        """
         unknown = sorted(set(values) - set(cls.field_names()))
         if unknown:
             raise ConfigError(f"unknown setting(s) {', '.join(unknown)}; valid: "
                               f"{', '.join(cls.field_names())}")
+        name = values.get("neat_config")
+        if recorded and name is not None and name not in neat_presets and not Path(name).is_file():
+            config = cls(**{**values, "neat_config": None})
+            object.__setattr__(config, "neat_config", name)
+            return config
         return cls(**values)
 
     def to_toml(self) -> str:
@@ -154,7 +164,7 @@ class EvolveConfig:
         return "\n".join(lines) + "\n"
 
     @classmethod
-    def from_toml(cls, path: str | Path) -> EvolveConfig:
-        """Settings read back from a ``config.toml``."""
+    def from_toml(cls, path: str | Path, recorded: bool = False) -> EvolveConfig:
+        """Settings read back from a ``config.toml`` (``recorded``: see :meth:`from_dict`)."""
         with open(path, "rb") as f:
-            return cls.from_dict(tomllib.load(f))
+            return cls.from_dict(tomllib.load(f), recorded)

@@ -61,7 +61,7 @@ def load_run(path: str | Path) -> Run:
     path = Path(path)
     if not (path / "config.toml").is_file() or not (path / "neat.ini").is_file():
         raise RunDirError(f"{path} is not a run directory (it needs config.toml and neat.ini)")
-    config = EvolveConfig.from_toml(path / "config.toml")
+    config = EvolveConfig.from_toml(path / "config.toml", recorded=True)
     neat_config = load(path / "neat.ini", coadaptive=config.coadaptive)
     champion = None
     if (path / "champion.pkl").is_file():
@@ -93,7 +93,8 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
         path = Path(run_dir)
         config, neat_path = load_run(path).config, path / "neat.ini"
         if generations is not None and generations != config.generations:
-            config = dataclasses.replace(config, generations=generations)  # extend (or cap) it
+            config = EvolveConfig.from_dict({**dataclasses.asdict(config), "generations": generations},
+                                            recorded=True)  # extend (or cap) it
             atomic_write(path / "config.toml", config.to_toml())
     else:
         if config is None:

@@ -357,6 +357,30 @@ def test_evolution_runs_its_tasks_preset_unless_told_otherwise(tmp_path: Path):
     assert run.champion.fitness == pytest.approx(fit.fitness.mean())
 
 
+def test_a_moved_run_resumes_without_the_neat_file_it_was_started_with(tmp_path: Path):
+    """A run directory copied to another machine reads its own neat.ini, not the file its
+    config.toml names (which the copy may not have)."""
+    import shutil
+
+    from hyperneat.neat_config import default_path
+
+    own = tmp_path / "mine.ini"
+    own.write_text(default_path(False).read_text())
+    config = evolve.EvolveConfig(task="level1", morphology="3", generations=1, population=4,
+                                 lifetimes=1, steps=20, workers=1, validation_lifetimes=0,
+                                 neat_config=str(own))
+    evolve.run(config, tmp_path / "laptop", progress=False)
+    shutil.move(tmp_path / "laptop", tmp_path / "cluster")
+    own.unlink()
+    moved = evolve.load_run(tmp_path / "cluster")
+    assert moved.config.neat_config == str(own)  # kept as recorded
+    run = evolve.run(None, tmp_path / "cluster", resume=True, generations=2, progress=False)
+    assert list(run.stats.generation) == [0, 1]
+    assert "generations = 2" in (tmp_path / "cluster" / "config.toml").read_text()
+    with pytest.raises(evolve.ConfigError, match="does not exist"):  # a new run still checks
+        evolve.EvolveConfig(neat_config=str(own))
+
+
 def test_carried_fitness_is_each_genomes_mean_over_all_its_lifetimes():
     from types import SimpleNamespace
 
