@@ -172,6 +172,58 @@ def test_the_camera_sees_lit_sectors_of_others_within_half_a_metre():
         camera(pos, angle, leds, spec.radius, noise=0.05)
 
 
+def _camera_reference(pos, angle, leds, radius, view, k):
+    """The camera, slowly: one robot and one sector at a time."""
+    b, n = pos.shape[:2]
+    out = np.zeros((b, n, k, 4))
+    for w in range(b):
+        for i in range(n):
+            seen = []
+            for j in range(n):
+                for s in range(8):
+                    a = angle[w, j] + s * math.pi / 4
+                    p = pos[w, j] + radius * np.array([math.cos(a), math.sin(a)])
+                    d = math.dist(p, pos[w, i])
+                    if j != i and leds[w, j, s] > 0 and d <= view:
+                        seen.append((d, j * 8 + s, p - pos[w, i], leds[w, j, s]))
+            for e, (d, _, rel, c) in enumerate(sorted(seen, key=lambda x: x[:2])[:k]):
+                bearing = (math.atan2(rel[1], rel[0]) - angle[w, i] + math.pi) % (2 * math.pi) - math.pi
+                out[w, i, e] = (1.0, d, bearing, c)
+    return out
+
+
+@pytest.mark.parametrize("layout", ["random", "lattice"])
+def test_the_camera_near_robots_only_reads_what_comparing_every_pair_reads(layout: str,
+                                                                            monkeypatch):
+    """Above DENSE_UP_TO robots the camera searches a k-d tree for the robots in reach: the
+    same readings bit for bit (ties in range included), and both match a slow reference."""
+    from swarmenv.sensing import camera as cam
+
+    rng = np.random.default_rng(4)
+    n = 90
+    if layout == "lattice":  # many equal ranges
+        xy = np.stack(np.meshgrid(np.arange(10), np.arange(9)), -1).reshape(-1, 2) * 0.12
+        pos, angle = np.stack([xy, xy + 0.3]).astype(float), np.zeros((2, n))
+    else:
+        pos, angle = rng.uniform(0, 1.5, (2, n, 2)), rng.uniform(-math.pi, math.pi, (2, n))
+    leds = (rng.integers(0, 4, (2, n, 8)) * (rng.random((2, n, 8)) < 0.7)).astype(np.int8)
+    r = SBotSpec().radius
+    assert n > cam.DENSE_UP_TO
+    tree = cam.camera(pos, angle, leds, r, 0.5, 16)
+    noisy_tree = cam.camera(pos[:1], angle[:1], leds[:1], r, 0.5, 16, 0.05, np.random.default_rng(1))
+    monkeypatch.setattr(cam, "DENSE_UP_TO", 10**9)
+    dense = cam.camera(pos, angle, leds, r, 0.5, 16)
+    noisy = cam.camera(pos[:1], angle[:1], leds[:1], r, 0.5, 16, 0.05, np.random.default_rng(1))
+    np.testing.assert_array_equal(tree, dense)
+    np.testing.assert_array_equal(noisy_tree, noisy)
+    assert (tree[..., 0].sum(-1) == 16).mean() > 0.3  # crowded enough for k to bind
+    if layout == "lattice":  # the reference's own rounding orders exact ties its way
+        return
+    ref = _camera_reference(pos[:, :25], angle[:, :25], leds[:, :25], r, 0.5, 16)
+    np.testing.assert_allclose(cam.camera(pos[:, :25], angle[:, :25], leds[:, :25], r, 0.5, 16),
+                               ref, atol=1e-12)
+
+
 def test_messages_take_five_bits_a_symbol_at_the_bandwidth_and_die_with_the_link():
     from swarmenv.sim.messaging import Links
 

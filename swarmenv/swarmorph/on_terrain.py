@@ -40,6 +40,17 @@ SENSOR_AT = np.array([0.0, math.pi, math.pi / 2, -math.pi / 2])  # ground sensor
 BARS = (LEFT_BAR, RIGHT_BAR)
 DROPS = (HOLE, PIPE)  # nothing to stand on (a pipe carries only along its top line)
 SHINY = (REFLECTIVE, LEFT_BAR, RIGHT_BAR)
+
+
+def _table(codes: tuple[int, ...]) -> np.ndarray:
+    """A lookup table over ground codes: ``table[g]`` is ``np.isin(g, codes)``, a fancy index
+    instead of a sort (called for every robot every step)."""
+    table = np.zeros(PIPE + 1, dtype=bool)
+    table[list(codes)] = True
+    return table
+
+
+IS_BAR, IS_DROP, IS_SHINY = _table(BARS), _table(DROPS), _table(SHINY)
 CUE_OF = {LEFT_BAR: "left-bridge-cue-detected", RIGHT_BAR: "right-bridge-cue-detected"}
 
 
@@ -200,7 +211,7 @@ class OnTerrain:
 
     def _object_ahead(self, o: np.ndarray, g: np.ndarray) -> bool:
         """An object ahead, met off reflective floor: one on or past the band has been pushed."""
-        return bool(o[self.obj] > 0) and not np.isin(g, SHINY).any()
+        return bool(o[self.obj] > 0) and not IS_SHINY[g].any()
 
     # ------------------------------------------------------------ motion
     def _still(self, action: np.ndarray) -> None:
@@ -223,7 +234,7 @@ class OnTerrain:
     def steer_clear(self, robot, o: np.ndarray, action: np.ndarray) -> bool:
         """Turn on the spot, away from it, while a hole or pipe is ahead or beside (True then)."""
         g = self.ground(o)
-        if not np.isin(g[[FRONT, LEFT, RIGHT]], DROPS).any():
+        if not IS_DROP[g[[FRONT, LEFT, RIGHT]]].any():
             return False
         robot.leg = 0.0
         self._still(action)
@@ -236,7 +247,7 @@ class OnTerrain:
         g = self.ground(o)
         connected = o[self.grip] > 0 or o[self.grip + 1] > 0
         # an entity is over a hole with any sensor above one; a free robot meets one ahead
-        w.over_hole |= bool(np.isin(g if connected else g[FRONT], DROPS).any())
+        w.over_hole |= bool(IS_DROP[g if connected else g[FRONT]].any())
         if connected or (w.mode == "entity" and w.over_hole):
             return self._entity(robot, w, o, g, action, connected)
         if w.mode == "entity":
@@ -265,7 +276,7 @@ class OnTerrain:
         robot.leds[:] = BLUE
         w.time += self.dt
         band = self._band_end(w, g, self.light(o)) and not w.over_hole
-        clear = not np.isin(g, DROPS).any()
+        clear = not IS_DROP[g].any()
         crossed = w.over_hole and clear
         if o[self.grip + 1] <= 0 and (crossed or band):
             return False
@@ -310,21 +321,21 @@ class OnTerrain:
         if self._object_ahead(o, g) and w.ignore <= 0 and robot.shy <= 0:
             w.mode, w.phase = "object", "face"
             return self._object(robot, w, o, action)
-        bars = np.isin(g, BARS)
+        bars = IS_BAR[g]
         if bars.any():
             if walk:
                 robot.flags.add(CUE_OF[int(g[bars][0])])
                 return False
             return self._start_edge(w, o, clear=True, action=action, g=g)
         if g[FRONT] in DROPS:
-            if not walk and np.isin(g, SHINY).any():  # the bridged hole: find its bar codes
+            if not walk and IS_SHINY[g].any():  # the bridged hole: find its bar codes
                 return self._start_edge(w, o, clear=False, action=action, g=g)
             if walk:
                 robot.flags.add("hole-detected")
                 return False
             w.mode = "hole"
             return None
-        if walk and np.isin(g, SHINY).any():  # keep off reflective floor, as off an obstacle
+        if walk and IS_SHINY[g].any():  # keep off reflective floor, as off an obstacle
             robot.leg = 0.0
             away = _wrap(self.light(o) + math.pi)
             if g[BACK] in SHINY and self._glide_clear(o, action, away, self.bot.cruise_speed):
@@ -537,7 +548,7 @@ class OnTerrain:
         if seconds is None:
             if w.time > self.p.retreat_limit:
                 return False
-            if not np.isin(g, SHINY).any():
+            if not IS_SHINY[g].any():
                 return False  # off reflective floor (or never on it)
             way = _wrap(self.light(o) + math.pi)
         else:

@@ -1,0 +1,63 @@
+"""Throughput of the three-task scenario: the terrain env step vs the SWARMORPH interpreter.
+
+Usage: python benchmarks/terrain_throughput.py [--robots 4,100,1000] [--seconds 20] [--seed 0]
+Each robot count runs on the arena the scenario uses for it (4: terrain-basic, more:
+terrain-scalable), every robot running the library's ``three-task`` script. Prints a table
+(with how much faster than real time the arena simulates) and one JSON line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+from timing import time_control_loop
+
+import swarmenv
+from swarmenv.swarmorph import load_script
+from swarmenv.swarmorph.interpreter import ScriptController
+from swarmenv.terrain.scenario import ARENAS
+
+
+def bench(robots: int, seconds: float, seed: int) -> dict:
+    """Wall time per step of the env and of the interpreter over ``seconds`` simulated."""
+    arena = "basic" if robots == 4 else "scalable"
+    steps = max(1, round(seconds * 10))
+    t0 = time.perf_counter()
+    env = swarmenv.batched_env(ARENAS[arena], robots=robots, lifetime=steps)
+    obs = env.reset(seed=seed)
+    controller = ScriptController(env.config, load_script("three-task"), seed=seed)
+    build = time.perf_counter() - t0
+    env_s, act_s = time_control_loop(env, controller, obs, steps)
+    dt = env.config.dt
+    return {"arena": arena, "robots": robots, "steps": steps, "build_s": build,
+            "env_ms": env_s * 1e3, "interpreter_ms": act_s * 1e3,
+            "robot_steps_per_s": robots / (env_s + act_s),
+            "interpreter_robot_steps_per_s": robots / act_s,
+            "real_time_factor": dt / (env_s + act_s)}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--robots", default="4,100,1000")
+    p.add_argument("--seconds", type=float, default=20.0, help="simulated seconds each")
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args()
+    try:
+        counts = [int(n) for n in args.robots.split(",")]
+    except ValueError:
+        p.error(f"--robots must be whole numbers separated by commas, got {args.robots!r}")
+    rows = [bench(n, args.seconds, args.seed) for n in counts]
+    print(f"three-task scenario, {args.seconds:g} simulated seconds, seed {args.seed}")
+    print(f"{'arena':>9} {'robots':>7} {'env step ms':>12} {'interpreter ms':>15} "
+          f"{'robot-steps/s':>14} {'interp. only':>13} {'x real time':>12}")
+    for r in rows:
+        print(f"{r['arena']:>9} {r['robots']:>7} {r['env_ms']:>12.2f} {r['interpreter_ms']:>15.2f} "
+              f"{r['robot_steps_per_s']:>14,.0f} {r['interpreter_robot_steps_per_s']:>13,.0f} "
+              f"{r['real_time_factor']:>12.1f}")
+    print(json.dumps({"benchmark": "terrain_throughput", "seconds": args.seconds, "rows": rows}))
+
+
+if __name__ == "__main__":
+    main()
