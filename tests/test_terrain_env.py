@@ -256,6 +256,26 @@ def test_ground_codes_light_bearing_and_object_reading():
     assert core.observe()[0, 4, 6:14].tolist() == [0] * 8 and not core.observe()[0, 3, 6:14].any()
 
 
+def test_the_object_sensor_over_near_pairs_reads_what_every_pair_reads(monkeypatch):
+    """With many robots and objects the object sensor measures the pairs a k-d tree finds
+    within reach: the same readings as measuring every pair."""
+    import swarmenv.envs.terrain.core as terrain_core
+
+    env = swarmenv.batched_env("terrain-scalable", robots=300, lifetime=10)
+    env.reset(seed=0)
+    core = env.core
+    assert 300 * core.objects.shape[1] > terrain_core._ALL_PAIRS_UP_TO
+    rng = np.random.default_rng(0)
+    near = core.objects[0, rng.integers(0, core.objects.shape[1], 300)]
+    core.pos = (near + rng.normal(0.0, 0.15, (300, 2)))[None]
+    core.angle = rng.uniform(-math.pi, math.pi, (1, 300))
+    tree = core.object_ahead()
+    monkeypatch.setattr(terrain_core, "_ALL_PAIRS_UP_TO", 10**9)
+    every = core.object_ahead()
+    assert 10 < tree.sum() < 290
+    np.testing.assert_array_equal(tree, every)
+
+
 def test_start_zone_config_and_layouts():
     batch = swarmenv.batched_env("terrain-basic", n_worlds=4, robots=8)
     obs = batch.reset(seed=5)

@@ -104,6 +104,26 @@ def test_regions_paint_in_order_and_pipes_end_square():
         GroundMap(1.0, 1.0, [(HOLE, (0.5, 0.0, 0.5, 1.0))])
 
 
+def test_on_pipe_is_pipe_distance_at_most_zero_for_points_near_and_far():
+    """ground_at finds pipe strips through per-pipe boxes; the answer is pipe_distance's."""
+    rng = np.random.default_rng(2)
+    pipes = []
+    for _ in range(60):
+        a = rng.uniform(0.0, 6.0, 2)
+        b = a + (rng.uniform(-1.0, 1.0, 2) if len(pipes) % 2 else np.array([rng.uniform(0.1, 0.5), 0.0]))
+        pipes.append((tuple(a), tuple(b), rng.uniform(0.01, 0.08)))
+    ground = GroundMap(7.0, 7.0, pipes=pipes)
+    ends = ground.pipe_ends
+    along = rng.uniform(-0.05, 1.05, (3000, 1))
+    k = rng.integers(0, len(pipes), 3000)
+    near = ends[k, 0] + along * (ends[k, 1] - ends[k, 0]) + rng.normal(0.0, 0.04, (3000, 2))
+    points = np.concatenate([near, rng.uniform(0.0, 7.0, (3000, 2))]).reshape(-1, 4, 2)
+    want = ground.pipe_distance(points) <= 0.0
+    assert 0.1 < want.mean() < 0.6
+    np.testing.assert_array_equal(ground.on_pipe(points), want)
+    assert not GroundMap(7.0, 7.0, pipes=pipes[:1]).on_pipe(np.array([[6.9, 6.9]])).any()
+
+
 def test_clip_to_disc_gives_the_chord_inside_each_disc():
     a, b = np.array([[0.0, 0.0], [0.0, 1.0]]), np.array([[2.0, 0.0], [2.0, 1.0]])
     ends, meets = clip_to_disc(a, b, np.array([[1.0, 0.0], [1.95, 0.3]]), 0.5)

@@ -82,8 +82,38 @@ class GroundMap:
         for code, (x0, y0, x1, y1) in zip(self.codes, self.rects, strict=True):
             out[(x >= x0) & (x < x1) & (y >= y0) & (y < y1)] = code
         if len(self.pipe_ends):
-            out[self.pipe_distance(p) <= 0.0] = PIPE
+            out[self.on_pipe(p)] = PIPE
         return out
+
+    def on_pipe(self, points: np.ndarray) -> np.ndarray:
+        """Whether points ``[..., 2]`` lie on a pipe's strip: ``pipe_distance(points) <= 0``,
+        measured only for the point-pipe pairs whose pipe's box (grown by its radius) holds
+        the point, by the same arithmetic; the cost grows with points plus pairs, not points
+        times pipes."""
+        p = np.asarray(points, dtype=np.float64)
+        flat = p.reshape(-1, 2)
+        a, b = self.pipe_ends[:, 0], self.pipe_ends[:, 1]
+        grow = self.pipe_radius[:, None] + 1e-9
+        lo, hi = np.minimum(a, b) - grow, np.maximum(a, b) + grow
+        order = np.argsort(flat[:, 0], kind="stable")
+        xs = flat[order, 0]
+        start = np.searchsorted(xs, lo[:, 0], side="left")
+        stop = np.searchsorted(xs, hi[:, 0], side="right")
+        count = stop - start
+        pipe = np.repeat(np.arange(len(a)), count)
+        offset = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+        point = order[np.repeat(start, count) + offset]
+        y = flat[point, 1]
+        inside = (y >= lo[pipe, 1]) & (y <= hi[pipe, 1])
+        point, pipe = point[inside], pipe[inside]
+        q, a, d = flat[point], a[pipe], (b - a)[pipe]
+        t = ((q - a) * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-18)
+        r = q - (a + t[:, None] * d)
+        gap = np.sqrt(r[:, 0] * r[:, 0] + r[:, 1] * r[:, 1]) - self.pipe_radius[pipe]
+        hit = (gap <= 0.0) & (t >= 0.0) & (t <= 1.0)
+        out = np.zeros(len(flat), dtype=bool)
+        out[point[hit]] = True
+        return out.reshape(p.shape[:-1])
 
     def pipe_distance(self, points: np.ndarray) -> np.ndarray:
         """How far ``[...]`` points ``[..., 2]`` lie to the side of the nearest pipe's strip,

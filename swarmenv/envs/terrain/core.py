@@ -21,6 +21,10 @@ TERRAIN_ACTION_SIZE = ACTION_SIZE + 1
 """The assembly action (13), then the tracks' bearing under the turret (1)."""
 
 
+_ALL_PAIRS_UP_TO = 2048
+"""Robot-object pairs a world up to which the object sensor measures every pair at once."""
+
+
 class TerrainCore(AssemblyCore):
     """s-bots crossing a bridge and a gap and pushing objects toward a light, in ``n_worlds`` worlds.
 
@@ -137,12 +141,35 @@ class TerrainCore(AssemblyCore):
     def object_ahead(self) -> np.ndarray:
         """Whether an object is detected ahead ``[B, R]``: its rim within ``object_range`` of
         the robot's rim, the bearing of its centre within ``object_cone`` of the front."""
+        b, n = self.pos.shape[:2]
+        if n * self.objects.shape[1] <= _ALL_PAIRS_UP_TO:
+            return self._ahead(self.objects[:, None, :, :] - self.pos[:, :, None, :],
+                               self.angle[..., None]).any(-1)
+        # many robots and objects: only pairs within reach, by the same arithmetic
+        from scipy.spatial import cKDTree
+
         cfg = self.config
-        rel = self.objects[:, None, :, :] - self.pos[:, :, None, :]           # [B, R, O, 2]
-        gap = np.linalg.norm(rel, axis=-1) - cfg.bot.radius - cfg.terrain.object_diameter / 2
-        bearing = np.arctan2(rel[..., 1], rel[..., 0]) - self.angle[..., None]
+        reach = cfg.object_range + cfg.bot.radius + cfg.terrain.object_diameter / 2
+        out = np.zeros((b, n), dtype=bool)
+        for w in range(b):
+            near = cKDTree(self.objects[w]).query_ball_point(self.pos[w], reach * (1 + 1e-9) + 1e-12)
+            count = np.fromiter(map(len, near), dtype=np.int64, count=n)
+            if not count.sum():
+                continue
+            robot = np.repeat(np.arange(n), count)
+            obj = np.concatenate([np.asarray(o, dtype=np.int64) for o in near if o])
+            hit = self._ahead(self.objects[w, obj] - self.pos[w, robot], self.angle[w, robot])
+            out[w, robot[hit]] = True
+        return out
+
+    def _ahead(self, rel: np.ndarray, angle: np.ndarray) -> np.ndarray:
+        """Whether objects at offsets ``rel[..., 2]`` from robots heading ``angle`` are detected."""
+        cfg = self.config
+        gap = np.sqrt(rel[..., 0] * rel[..., 0] + rel[..., 1] * rel[..., 1]) - cfg.bot.radius \
+            - cfg.terrain.object_diameter / 2
+        bearing = np.arctan2(rel[..., 1], rel[..., 0]) - angle
         bearing = (bearing + math.pi) % (2 * math.pi) - math.pi
-        return ((gap <= cfg.object_range) & (np.abs(bearing) <= cfg.object_cone)).any(-1)
+        return (gap <= cfg.object_range) & (np.abs(bearing) <= cfg.object_cone)
 
     def _parts(self) -> list[np.ndarray]:
         return [*super()._parts(), self.object_ahead(), self.falls.fallen]
