@@ -46,6 +46,11 @@ def clip_to_disc(a: np.ndarray, b: np.ndarray, centre: np.ndarray,
     return ends, meets
 
 
+_ALL_PAIRS_UP_TO = 4096
+"""Point-pipe pairs up to which :meth:`GroundMap.ground_at` measures every pair at once (the
+same answer as :meth:`GroundMap.on_pipe`, cheaper for a few robots)."""
+
+
 class GroundMap:
     """A floor of ``width × height`` metres painted with rectangles and crossed by pipes.
 
@@ -82,7 +87,10 @@ class GroundMap:
         for code, (x0, y0, x1, y1) in zip(self.codes, self.rects, strict=True):
             out[(x >= x0) & (x < x1) & (y >= y0) & (y < y1)] = code
         if len(self.pipe_ends):
-            out[self.on_pipe(p)] = PIPE
+            if x.size * len(self.pipe_ends) <= _ALL_PAIRS_UP_TO:
+                out[self.pipe_distance(p) <= 0.0] = PIPE
+            else:
+                out[self.on_pipe(p)] = PIPE
         return out
 
     def on_pipe(self, points: np.ndarray) -> np.ndarray:
