@@ -44,8 +44,11 @@ def _run_parser() -> argparse.ArgumentParser:
     p.add_argument("--carry-fitness", action=argparse.BooleanOptionalAction, default=False,
                    help="elites average their training fitness over every generation they ran")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--workers", type=int, default=0, help="worker processes (0: all cores)")
-    p.add_argument("--backend", default="processes", choices=BACKENDS)
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes (0, the default: all cores); with --resume, where it "
+                        "runs now (the result is the same)")
+    p.add_argument("--backend", default=None, choices=BACKENDS,
+                   help="default processes; with --resume, as --workers")
     p.add_argument("--run-dir", default=None, help="default runs/<task>-m<M>-s<seed>-<time>")
     p.add_argument("--resume", default=None, metavar="DIR", help="carry on a killed run")
     p.add_argument("--neat-config", default=None, metavar="FILE",
@@ -62,7 +65,7 @@ def _cmd_run(argv: list[str]) -> int:
     if args.resume:
         print(f"resuming {args.resume}", file=sys.stderr)
         result = run(None, args.resume, resume=True, generations=args.generations,
-                     progress=not args.quiet)
+                     progress=not args.quiet, workers=args.workers, backend=args.backend)
     else:
         config = EvolveConfig(task=args.task, morphology=args.morphology,
                               generations=100 if args.generations is None else args.generations,
@@ -73,7 +76,8 @@ def _cmd_run(argv: list[str]) -> int:
                               validation_top=args.validation_top,
                               carry_fitness=args.carry_fitness,
                               max_weight=args.max_weight, threshold=args.threshold,
-                              seed=args.seed, workers=args.workers, backend=args.backend,
+                              seed=args.seed, workers=0 if args.workers is None else args.workers,
+                              backend=args.backend or "processes",
                               neat_config=args.neat_config)
         from hyperneat.neat_config import load
 

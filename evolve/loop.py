@@ -77,10 +77,13 @@ def _neat_config(config: EvolveConfig, path: Path) -> neat.Config:
 
 
 def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *,
-        resume: bool = False, generations: int | None = None, progress: bool = True) -> Run:
+        resume: bool = False, generations: int | None = None, progress: bool = True,
+        workers: int | None = None, backend: str | None = None) -> Run:
     """Evolve (or, with ``resume``, carry on evolving) and return the finished run.
 
-    Resuming takes the settings from the run directory; ``generations`` may extend them.
+    Resuming takes the settings from the run directory; ``generations`` may extend them, and
+    ``workers`` and ``backend`` say where it runs now (a laptop's run carried on on a
+    cluster): neither changes the result.
 
     The run directory gets ``config.toml``, ``neat.ini``, ``stats.csv``, ``champion.pkl``,
     ``champion.json``, ``checkpoints/`` and ``fitness.png``; every file is written
@@ -92,9 +95,11 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
             raise RunDirError("resuming needs the run directory")
         path = Path(run_dir)
         config, neat_path = load_run(path).config, path / "neat.ini"
-        if generations is not None and generations != config.generations:
-            config = EvolveConfig.from_dict({**dataclasses.asdict(config), "generations": generations},
-                                            recorded=True)  # extend (or cap) it
+        now = {k: v for k, v in (("generations", generations), ("workers", workers),
+                                 ("backend", backend)) if v is not None}
+        if any(getattr(config, k) != v for k, v in now.items()):
+            # extend (or cap) it, or run it elsewhere; recorded as what ran last
+            config = EvolveConfig.from_dict({**dataclasses.asdict(config), **now}, recorded=True)
             atomic_write(path / "config.toml", config.to_toml())
     else:
         if config is None:

@@ -114,7 +114,8 @@ def test_a_run_killed_in_generation_2_resumes_to_the_same_result(run_m3: Path, t
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == -9
     assert len(pd.read_csv(d / "stats.csv")) == 2  # generations 0 and 1 were done
-    cli("--resume", str(d), "--quiet")
+    cli("--resume", str(d), "--workers", "2", "--quiet")  # carried on elsewhere, as on a cluster
+    assert evolve.load_run(d).config.workers == 2
     pd.testing.assert_frame_equal(stats_without_seconds(run_m3), stats_without_seconds(d))
     assert (run_m3 / "champion.json").read_text() == (d / "champion.json").read_text()
     assert (run_m3 / "champion.pkl").read_bytes() == (d / "champion.pkl").read_bytes()
