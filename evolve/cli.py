@@ -13,6 +13,11 @@ __all__ = ["main"]
 _COMMANDS = ("run", "reevaluate", "replay", "bench", "sweep", "matrix", "damage", "anova")
 
 
+_RESUME_FLAGS = ("resume", "generations", "workers", "backend", "quiet")
+"""What ``--resume`` may be given with: the run's length and where it runs now."""
+_RESUME_FLAGS_SHOWN = ("--generations", "--workers", "--backend", "--quiet")
+
+
 def _run_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m evolve",
                                 description="Evolve a HyperNEAT construction controller. "
@@ -61,8 +66,15 @@ def _run_parser() -> argparse.ArgumentParser:
 def _cmd_run(argv: list[str]) -> int:
     from evolve.loop import default_run_dir, run
 
-    args = _run_parser().parse_args(argv)
+    parser = _run_parser()
+    args = parser.parse_args(argv)
     if args.resume:
+        fixed = [a for a in parser._actions if a.dest not in _RESUME_FLAGS and a.dest != "help"
+                 and getattr(args, a.dest) != a.default]
+        if fixed:  # silently running the recorded settings instead would surprise
+            raise ConfigError(f"{fixed[0].option_strings[0]} cannot change a run being resumed "
+                              f"(its settings are in {args.resume}/config.toml); with --resume "
+                              f"give only {', '.join(_RESUME_FLAGS_SHOWN)}")
         print(f"resuming {args.resume}", file=sys.stderr)
         result = run(None, args.resume, resume=True, generations=args.generations,
                      progress=not args.quiet, workers=args.workers, backend=args.backend)

@@ -228,6 +228,7 @@ def test_morphology_5_records_the_sensor_flags(tmp_path: Path):
     (["--generations", "0"], "generations must be a positive integer"),
     (["--max-weight", "0"], "max_weight must be positive, got 0.0"),
     (["--threshold", "1.5"], "threshold must be in [0, 1)"),
+    (["--resume", "/tmp", "--population", "50"], "--population cannot change a run being resumed"),
 ])
 def test_bad_input_exits_2_with_one_line(args, message):
     proc = cli(*args, check=False)
