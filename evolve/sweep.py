@@ -182,7 +182,7 @@ def run_cell(out: str, spec: SweepSpec, cell: Cell, workers: int = 1) -> str:
         return str(path)
     if (path / "config.toml").is_file():
         run = evolve.run(run_dir=path, resume=True, generations=spec.config(cell).generations,
-                         progress=False)
+                         progress=False, workers=workers)
     else:
         run = evolve.run(spec.config(cell, workers), path, progress=False)
     reevaluate(run, spec.morphologies, lifetimes=spec.reevaluation_lifetimes, workers=workers)
