@@ -13,16 +13,13 @@ import json
 from timing import time_control_loop
 
 import swarmenv
-from swarmenv.swarmorph import load_script
 from swarmenv.swarmorph.interpreter import ScriptController
-from swarmenv.swarmorph.trial import MASTER_ONLY
+from swarmenv.swarmorph.trial import team_scripts
 
 
 def bench(script: str, robots: int, arena: float, n_worlds: int, seconds: float, seed: int) -> dict:
     """Wall time per step of the env and of the interpreter over ``seconds`` simulated."""
-    program = load_script(script)
-    scripts = ([program] + [load_script("receive-and-execute")] * (robots - 1)
-               if script in MASTER_ONLY else program)
+    scripts = team_scripts(script, robots)
     steps = max(1, round(seconds * 10))
     env = swarmenv.batched_env("assembly", n_worlds=n_worlds, robots=robots, arena=arena,
                                lifetime=steps)

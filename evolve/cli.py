@@ -13,9 +13,8 @@ __all__ = ["main"]
 _COMMANDS = ("run", "reevaluate", "replay", "bench", "sweep", "matrix", "damage", "anova")
 
 
-_RESUME_FLAGS = ("resume", "generations", "workers", "backend", "quiet")
+_RESUME_FLAGS = ("generations", "workers", "backend", "quiet")
 """What ``--resume`` may be given with: the run's length and where it runs now."""
-_RESUME_FLAGS_SHOWN = ("--generations", "--workers", "--backend", "--quiet")
 
 
 def _run_parser() -> argparse.ArgumentParser:
@@ -69,12 +68,13 @@ def _cmd_run(argv: list[str]) -> int:
     parser = _run_parser()
     args = parser.parse_args(argv)
     if args.resume:
-        fixed = [a for a in parser._actions if a.dest not in _RESUME_FLAGS and a.dest != "help"
+        fixed = [a for a in parser._actions if a.dest not in (*_RESUME_FLAGS, "resume", "help")
                  and getattr(args, a.dest) != a.default]
         if fixed:  # silently running the recorded settings instead would surprise
+            allowed = ", ".join("--" + name for name in _RESUME_FLAGS)
             raise ConfigError(f"{fixed[0].option_strings[0]} cannot change a run being resumed "
                               f"(its settings are in {args.resume}/config.toml); with --resume "
-                              f"give only {', '.join(_RESUME_FLAGS_SHOWN)}")
+                              f"give only {allowed}")
         print(f"resuming {args.resume}", file=sys.stderr)
         result = run(None, args.resume, resume=True, generations=args.generations,
                      progress=not args.quiet, workers=args.workers, backend=args.backend)

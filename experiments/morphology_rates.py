@@ -14,8 +14,8 @@ import json
 import os
 from concurrent.futures import ProcessPoolExecutor
 
-from swarmenv.swarmorph import load_script, script_target
-from swarmenv.swarmorph.trial import MASTER_ONLY, run_trial
+from swarmenv.swarmorph import script_target
+from swarmenv.swarmorph.trial import run_trial, team_scripts
 
 RULE_BASED = [("line", 6, 600, None), ("horseshoe", 8, 600, None), ("shovel", 10, 600, None),
               ("square", 11, 900, None)]
@@ -28,11 +28,9 @@ REPLICATORS = [("lines-of-three", 12, 900, 3.0), ("mini-squares", 12, 900, 3.0),
 def trial(case: tuple[str, int, int, float | None], seed: int) -> tuple[str, int, bool, int, float]:
     """One seeded trial: (script, seed, formed, copies, seconds)."""
     name, robots, seconds, arena = case
-    program = load_script(name)
-    scripts = ([program] + [load_script("receive-and-execute")] * (robots - 1)
-               if name in MASTER_ONLY else program)
     extra = {} if arena is None else {"arena": arena}
-    t = run_trial(scripts, robots, script_target(name), seed=seed, seconds=seconds, **extra)
+    t = run_trial(team_scripts(name, robots), robots, script_target(name), seed=seed,
+                  seconds=seconds, **extra)
     return name, seed, bool(t.formed), int(t.copies), float(t.seconds)
 
 

@@ -165,11 +165,10 @@ REPLICATORS = [("lines-of-three", 3.0), ("mini-squares", 3.0), ("triangle-replic
 
 
 def _replicator_scripts(name: str):
-    from swarmenv.swarmorph.trial import MASTER_ONLY
+    from swarmenv.swarmorph.trial import team_scripts
 
-    program = load_script(name)
     # the communicated replicator: only robot 0 knows the script, the others only receive
-    return [program] + [load_script("receive-and-execute")] * 11 if name in MASTER_ONLY else program
+    return team_scripts(name, 12)
 
 
 @pytest.mark.parametrize(("name", "arena"), REPLICATORS)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from swarmenv.sensing.pairs import distance, near_pairs
+
 __all__ = ["camera", "sector_points"]
 
 
@@ -53,17 +55,12 @@ def camera(pos: np.ndarray, angle: np.ndarray, leds: np.ndarray, radius: float, 
     return out
 
 
-def _distance(rel: np.ndarray) -> np.ndarray:
-    # np.linalg.norm's own arithmetic, without its overhead: the same bits
-    return np.sqrt(rel[..., 0] * rel[..., 0] + rel[..., 1] * rel[..., 1])
-
-
 def _all_pairs(pos, pts, colour, view: float, k_eff: int):
     """Range ``[B, R, k]`` (inf where absent), offset ``[B, R, k, 2]`` and colour of the
     closest sectors, every robot against every sector."""
     n = pos.shape[1]
     rel = pts[:, None, :, :] - pos[:, :, None, :]  # [B, R, R·8, 2]
-    dist = _distance(rel)
+    dist = distance(rel)
     owner = np.repeat(np.arange(n), 8)
     mine = owner[None, None, :] == np.arange(n)[None, :, None]
     visible = (colour[:, None, :] > 0) & (dist <= view) & ~mine
@@ -78,25 +75,20 @@ def _all_pairs(pos, pts, colour, view: float, k_eff: int):
 def _near_pairs(pos, pts, colour, view: float, radius: float, k_eff: int):
     """As :func:`_all_pairs`, over the robot pairs whose centres are within reach only: a
     sector of robot j within ``view`` of robot i puts j's centre within ``view + radius``."""
-    from scipy.spatial import cKDTree
-
     b, n = pos.shape[:2]
     d = np.full((b, n, k_eff), np.inf)
     r = np.zeros((b, n, k_eff, 2))
     col = np.zeros((b, n, k_eff), dtype=colour.dtype)
     sector = np.arange(8)
     for w in range(b):
-        pairs = cKDTree(pos[w]).query_pairs(view + radius * (1 + 1e-9) + 1e-12, output_type="ndarray")
-        if not len(pairs):
-            continue
-        me = np.concatenate([pairs[:, 0], pairs[:, 1]])
-        other = np.concatenate([pairs[:, 1], pairs[:, 0]])
-        me = np.repeat(me, 8)
-        idx = (np.repeat(other * 8, 8).reshape(-1, 8) + sector).reshape(-1)
+        me, other = near_pairs(pos[w], pos[w], view + radius)
+        apart = me != other
+        me = np.repeat(me[apart], 8)
+        idx = (other[apart, None] * 8 + sector).reshape(-1)
         lit = colour[w, idx] > 0
         me, idx = me[lit], idx[lit]
         rel = pts[w, idx] - pos[w, me]
-        dist = _distance(rel)
+        dist = distance(rel)
         seen = dist <= view
         me, idx, rel, dist = me[seen], idx[seen], rel[seen], dist[seen]
         order = np.lexsort((idx, dist, me))  # by robot, then range, then sector: as the stable sort

@@ -114,24 +114,25 @@ class GroundMap:
         y = flat[point, 1]
         inside = (y >= lo[pipe, 1]) & (y <= hi[pipe, 1])
         point, pipe = point[inside], pipe[inside]
-        q, a, d = flat[point], a[pipe], (b - a)[pipe]
-        t = ((q - a) * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-18)
-        r = q - (a + t[:, None] * d)
-        gap = np.sqrt(r[:, 0] * r[:, 0] + r[:, 1] * r[:, 1]) - self.pipe_radius[pipe]
-        hit = (gap <= 0.0) & (t >= 0.0) & (t <= 1.0)
+        gap = self._strip_gap(flat[point], pipe)
         out = np.zeros(len(flat), dtype=bool)
-        out[point[hit]] = True
+        out[point[gap <= 0.0]] = True
         return out.reshape(p.shape[:-1])
+
+    def _strip_gap(self, q: np.ndarray, pipe: np.ndarray | slice) -> np.ndarray:
+        """How far points ``q[..., 2]`` lie to the side of pipes ``pipe``'s strips, each point
+        against its pipe (broadcast): +inf beyond a pipe's ends."""
+        a, d = self.pipe_ends[pipe, 0], (self.pipe_ends[:, 1] - self.pipe_ends[:, 0])[pipe]
+        t = ((q - a) * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-18)
+        r = q - (a + t[..., None] * d)
+        gap = np.sqrt(r[..., 0] * r[..., 0] + r[..., 1] * r[..., 1]) - self.pipe_radius[pipe]
+        gap[(t < 0.0) | (t > 1.0)] = np.inf
+        return gap
 
     def pipe_distance(self, points: np.ndarray) -> np.ndarray:
         """How far ``[...]`` points ``[..., 2]`` lie to the side of the nearest pipe's strip,
         which ends square at the pipe's ends (≤ 0 on a pipe; +inf off every pipe's length)."""
-        p = np.asarray(points, dtype=np.float64)[..., None, :]          # [..., 1, 2]
-        a, b = self.pipe_ends[:, 0], self.pipe_ends[:, 1]               # [P, 2]
-        d = b - a
-        t = ((p - a) * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-18)
-        gap = np.linalg.norm(p - (a + t[..., None] * d), axis=-1) - self.pipe_radius
-        gap[(t < 0.0) | (t > 1.0)] = np.inf
+        gap = self._strip_gap(np.asarray(points, dtype=np.float64)[..., None, :], slice(None))
         return gap.min(-1) if gap.shape[-1] else np.full(gap.shape[:-1], np.inf)
 
     def hole_distance(self, points: np.ndarray) -> np.ndarray:

@@ -10,9 +10,9 @@ from pathlib import Path
 
 from swarmenv.envs.assembly.config import AssemblyConfig
 from swarmenv.swarmorph.errors import ScriptError
-from swarmenv.swarmorph.library import SCRIPTS, load_script, load_shape, script_target
+from swarmenv.swarmorph.library import SCRIPTS, load_shape, script_target
 from swarmenv.swarmorph.shape import ShapeError
-from swarmenv.swarmorph.trial import MASTER_ONLY, run_trial
+from swarmenv.swarmorph.trial import MASTER_ONLY, run_trial, team_scripts
 
 VIDEO_SUFFIXES = (".gif", ".mp4")
 
@@ -82,14 +82,12 @@ def main(argv: list[str] | None = None) -> int:
         r.error(f"argument --arena: {args.arena:g} m is too small: robots start up to {far:g} m from "
                 f"the centre, so the arena side must be more than {2 * far:g} m")
     try:
-        program = load_script(args.script)
+        scripts = team_scripts(args.script, args.robots)
         if args.target is not None:
             target = load_shape(args.target)
         else:
             target = script_target(args.script) if args.script in SCRIPTS else None
         bandwidth = None if args.bandwidth == "instant" else args.bandwidth
-        scripts = ([program] + [load_script("receive-and-execute")] * (args.robots - 1)
-                   if args.script in MASTER_ONLY else program)
         arena = args.arena
         if arena is None:
             arena = 4.0 if args.script in MASTER_ONLY else 3.0 if args.robots >= 12 else 2.0

@@ -8,13 +8,24 @@ from dataclasses import dataclass
 import swarmenv
 from swarmenv.sim.render import save_video
 from swarmenv.swarmorph.interpreter import ScriptController
+from swarmenv.swarmorph.library import load_script
 from swarmenv.swarmorph.program import Program
 from swarmenv.swarmorph.shape import Shape, copies
 
-__all__ = ["MASTER_ONLY", "Trial", "run_trial"]
+__all__ = ["MASTER_ONLY", "Trial", "run_trial", "team_scripts"]
 
 MASTER_ONLY = ("triangle-replicator", "step-replicator", "line-replicator")
 """Library scripts only robot 0 starts with; the others run ``receive-and-execute``."""
+
+
+def team_scripts(script: str, robots: int) -> Program | list[Program]:
+    """What a team of ``robots`` runs for a script (a library name or a file): the script for
+    all, or for a :data:`MASTER_ONLY` one, the script for robot 0 and ``receive-and-execute``
+    for the rest."""
+    program = load_script(script)
+    if script not in MASTER_ONLY:
+        return program
+    return [program] + [load_script("receive-and-execute")] * (robots - 1)
 
 
 @dataclass(frozen=True)

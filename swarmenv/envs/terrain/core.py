@@ -9,6 +9,7 @@ import pymunk
 
 from swarmenv.envs.assembly.core import ACTION_SIZE, IDLE, AssemblyCore
 from swarmenv.envs.terrain.config import TerrainEnvConfig
+from swarmenv.sensing.pairs import distance, near_pairs
 from swarmenv.sensing.proximity import cone_proximity
 from swarmenv.sim.batch import WorldBatch
 from swarmenv.sim.support import Falls
@@ -146,18 +147,11 @@ class TerrainCore(AssemblyCore):
             return self._ahead(self.objects[:, None, :, :] - self.pos[:, :, None, :],
                                self.angle[..., None]).any(-1)
         # many robots and objects: only pairs within reach, by the same arithmetic
-        from scipy.spatial import cKDTree
-
         cfg = self.config
         reach = cfg.object_range + cfg.bot.radius + cfg.terrain.object_diameter / 2
         out = np.zeros((b, n), dtype=bool)
         for w in range(b):
-            near = cKDTree(self.objects[w]).query_ball_point(self.pos[w], reach * (1 + 1e-9) + 1e-12)
-            count = np.fromiter(map(len, near), dtype=np.int64, count=n)
-            if not count.sum():
-                continue
-            robot = np.repeat(np.arange(n), count)
-            obj = np.concatenate([np.asarray(o, dtype=np.int64) for o in near if o])
+            robot, obj = near_pairs(self.pos[w], self.objects[w], reach)
             hit = self._ahead(self.objects[w, obj] - self.pos[w, robot], self.angle[w, robot])
             out[w, robot[hit]] = True
         return out
@@ -165,8 +159,7 @@ class TerrainCore(AssemblyCore):
     def _ahead(self, rel: np.ndarray, angle: np.ndarray) -> np.ndarray:
         """Whether objects at offsets ``rel[..., 2]`` from robots heading ``angle`` are detected."""
         cfg = self.config
-        gap = np.sqrt(rel[..., 0] * rel[..., 0] + rel[..., 1] * rel[..., 1]) - cfg.bot.radius \
-            - cfg.terrain.object_diameter / 2
+        gap = distance(rel) - cfg.bot.radius - cfg.terrain.object_diameter / 2
         bearing = np.arctan2(rel[..., 1], rel[..., 0]) - angle
         bearing = (bearing + math.pi) % (2 * math.pi) - math.pi
         return (gap <= cfg.object_range) & (np.abs(bearing) <= cfg.object_cone)
