@@ -9,7 +9,7 @@ import pymunk
 import pytest
 
 import swarmenv
-from swarmenv.envs.construction.blocks import corners, square_gap
+from swarmenv.envs.construction.blocks import corners, square_gap, square_gaps
 from swarmenv.envs.construction.config import PRESETS, make_config
 from swarmenv.envs.construction.layout import Layout, sample_layout
 from swarmenv.envs.construction.schema import LEVEL3_SCHEMA
@@ -22,6 +22,24 @@ def _square_point_distance(xy, angle, size, point) -> float:
     dx, dy = point[0] - xy[0], point[1] - xy[1]
     lx, ly = abs(c * dx + s * dy) - size / 2, abs(-s * dx + c * dy) - size / 2
     return math.hypot(max(lx, 0.0), max(ly, 0.0))
+
+
+def test_square_gaps_measure_each_pair_edge_to_edge_as_square_gap_does():
+    rng = np.random.default_rng(3)
+    size = 0.3
+    xy, angle = rng.uniform(0, 2, (40, 2)), rng.uniform(-4, 4, 40)
+    gaps = square_gaps(xy[0], angle[0], xy[1:], angle[1:], size)
+    for k in range(1, 40):
+        # the exact gap of disjoint squares: the nearest corner of either to the other
+        ref = min(min(_square_point_distance(xy[k], angle[k], size, c)
+                      for c in corners(xy[0], angle[0], size)),
+                  min(_square_point_distance(xy[0], angle[0], size, c)
+                      for c in corners(xy[k], angle[k], size)))
+        assert gaps[k - 1] == square_gap(xy[0], angle[0], xy[k], angle[k], size)
+        assert gaps[k - 1] == pytest.approx(ref, abs=1e-12)
+    # flush squares side by side touch (gap 0); one side-length apart leaves a gap of one side
+    assert square_gaps([0, 0], 0.0, [[size, 0], [2 * size, 0]], [0.0, 0.0], size) == \
+        pytest.approx([0.0, size], abs=1e-12)
 
 
 @pytest.mark.parametrize("preset", ["level1", "level3", "watson"])

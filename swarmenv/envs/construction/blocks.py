@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["LOCAL_NORMALS", "corners", "overlap_depth", "shares_side", "square_gap"]
+__all__ = ["LOCAL_NORMALS", "corners", "overlap_depth", "shares_side", "square_gap", "square_gaps"]
 
 LOCAL_NORMALS = ((-1.0, 0.0), (1.0, 0.0), (0.0, 1.0), (0.0, -1.0))
 """Outward normal of each side (left, right, up, down) in the block's own frame."""
@@ -13,33 +13,50 @@ LOCAL_NORMALS = ((-1.0, 0.0), (1.0, 0.0), (0.0, 1.0), (0.0, -1.0))
 _UNIT = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]])
 
 
-def corners(xy: np.ndarray, angle: float, size: float) -> np.ndarray:
+def corners(xy: ArrayLike, angle: float, size: float) -> np.ndarray:
     """The four corners ``[4, 2]`` of a square block, counter-clockwise."""
-    c, s = np.cos(angle), np.sin(angle)
-    rot = np.array([[c, -s], [s, c]])
-    return np.asarray(xy) + (size * _UNIT) @ rot.T
+    return _corners(np.asarray(xy, dtype=np.float64), angle, size)
 
 
-def _point_square_distance(points: np.ndarray, xy: np.ndarray, angle: float,
+def _point_square_distance(points: np.ndarray, xy: np.ndarray, angle: ArrayLike,
                            size: float) -> np.ndarray:
+    """Distance from ``points[..., P, 2]`` to squares at ``xy[..., 2]``, ``angle[...]``."""
+    c, s = np.cos(angle)[..., None], np.sin(angle)[..., None]
+    dx = points[..., 0] - xy[..., None, 0]
+    dy = points[..., 1] - xy[..., None, 1]
+    ox = np.maximum(np.abs(c * dx + s * dy) - size / 2, 0.0)
+    oy = np.maximum(np.abs(-s * dx + c * dy) - size / 2, 0.0)
+    return np.hypot(ox, oy)
+
+
+def _corners(xy: np.ndarray, angle: ArrayLike, size: float) -> np.ndarray:
+    """Corners ``[..., 4, 2]`` of squares at ``xy[..., 2]``, ``angle[...]``."""
     c, s = np.cos(angle), np.sin(angle)
-    d = points - xy
-    local = np.stack((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]), axis=1)
-    outside = np.maximum(np.abs(local) - size / 2, 0.0)
-    return np.hypot(outside[:, 0], outside[:, 1])
+    rot_t = np.stack((np.stack((c, s), axis=-1), np.stack((-s, c), axis=-1)), axis=-2)
+    return xy[..., None, :] + (size * _UNIT) @ rot_t  # matmul, as a single square's corners
 
 
-def square_gap(xy_a: np.ndarray, angle_a: float, xy_b: np.ndarray, angle_b: float,
-               size: float) -> float:
-    """Edge-to-edge distance between two equal squares (0 when they overlap).
+def square_gaps(xy_a: ArrayLike, angle_a: ArrayLike, xy_b: ArrayLike, angle_b: ArrayLike,
+                size: float) -> np.ndarray:
+    """Edge-to-edge distances ``[N]`` between squares a and b (0 where they overlap).
+
+    ``xy_a`` is ``[2]`` (one square against ``N``) or ``[N, 2]`` (``N`` pairs), and so on.
 
     For two disjoint convex polygons the closest pair of points always includes a vertex
     of one of them, so checking each square's corners against the other is exact.
     """
-    ca = corners(xy_a, angle_a, size)
-    cb = corners(xy_b, angle_b, size)
-    return float(min(_point_square_distance(ca, np.asarray(xy_b), angle_b, size).min(),
-                     _point_square_distance(cb, np.asarray(xy_a), angle_a, size).min()))
+    xy_b, angle_b = np.asarray(xy_b, dtype=np.float64), np.asarray(angle_b, dtype=np.float64)
+    xy_a = np.broadcast_to(np.asarray(xy_a, dtype=np.float64), xy_b.shape)
+    angle_a = np.broadcast_to(np.asarray(angle_a, dtype=np.float64), angle_b.shape)
+    a_to_b = _point_square_distance(_corners(xy_a, angle_a, size), xy_b, angle_b, size)
+    b_to_a = _point_square_distance(_corners(xy_b, angle_b, size), xy_a, angle_a, size)
+    return np.minimum(a_to_b.min(axis=-1), b_to_a.min(axis=-1))
+
+
+def square_gap(xy_a: ArrayLike, angle_a: float, xy_b: ArrayLike, angle_b: float,
+               size: float) -> float:
+    """Edge-to-edge distance between two equal squares (0 when they overlap)."""
+    return float(square_gaps(xy_a, angle_a, np.asarray(xy_b)[None], [angle_b], size)[0])
 
 
 def shares_side(xy: np.ndarray, angle: float, other_xy: np.ndarray, size: float) -> bool:

@@ -9,7 +9,13 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
-from swarmenv.envs.construction.blocks import LOCAL_NORMALS, overlap_depth, shares_side, square_gap
+from swarmenv.envs.construction.blocks import (
+    LOCAL_NORMALS,
+    overlap_depth,
+    shares_side,
+    square_gap,
+    square_gaps,
+)
 from swarmenv.envs.construction.config import ConstructionConfig
 from swarmenv.envs.construction.layout import Layout, sample_layout
 from swarmenv.envs.construction.schema import side_of, side_table
@@ -293,29 +299,54 @@ class ConstructionCore:
             return
         cfg = self.config
         reach = cfg.block_size * np.sqrt(2.0) + cfg.connect_distance
-        # most ready blocks are pushed with nothing in reach: rule them out for all at once
-        # (a join snaps blocks into place, so its world's later candidates are measured anew)
+        # Every pushed block's gaps to the blocks in reach, measured at once: a refused join
+        # changes nothing, and only a join (rare) snaps blocks into place, after which the
+        # later candidates of its world are measured anew.
         bs, js = np.nonzero(ready)
         diff = self.block_xy[bs] - self.block_xy[bs, js][:, None]
         dist = np.hypot(diff[..., 0], diff[..., 1])
         near = dist <= reach
         near[np.arange(len(js)), js] = False
+        order = np.argsort(dist, axis=1)
+        rows, pos = np.nonzero(np.take_along_axis(near, order, axis=1))
+        if not len(rows):
+            return
+        ts = order[rows, pos]
+        gaps = square_gaps(self.block_xy[bs[rows], js[rows]], self.block_angle[bs[rows], js[rows]],
+                           self.block_xy[bs[rows], ts], self.block_angle[bs[rows], ts],
+                           cfg.block_size)
+        close = gaps <= cfg.connect_distance
+        rows, ts = rows[close], ts[close]  # each row's candidates, nearest first
+        if not len(rows):
+            return
         moved: set[int] = set()
-        for b, j, d, any_near in zip(bs, js, dist, near.any(1), strict=True):
-            if self.block_state[b, j] != FREE:
-                continue
-            if b in moved:
-                d = np.hypot(*(self.block_xy[b] - self.block_xy[b, j]).T)
-            elif not any_near:
-                continue
-            for t in np.argsort(d):
-                if t == j or d[t] > reach:
-                    continue
-                gap = square_gap(self.block_xy[b, j], self.block_angle[b, j],
-                                 self.block_xy[b, t], self.block_angle[b, t], cfg.block_size)
-                if gap <= cfg.connect_distance and self._join(b, j, t):
+        for b in np.unique(bs[rows]):
+            for row in np.nonzero(bs == b)[0]:  # this world's pushed blocks, in index order
+                j = js[row]
+                if b in moved:
+                    if self.block_state[b, j] == FREE:
+                        self._join_nearest(b, j, reach)
+                elif any(self._join(b, j, t) for t in ts[rows == row]):
                     moved.add(int(b))
-                    break
+
+    def _join_nearest(self, b: int, j: int, reach: float) -> None:
+        """Connect free block ``j`` to the nearest block that accepts it, measured now."""
+        cfg = self.config
+        d = np.hypot(*(self.block_xy[b] - self.block_xy[b, j]).T)
+        order = np.argsort(d)
+        order = order[(order != j) & (d[order] <= reach)]
+        gaps = square_gaps(self.block_xy[b, j], self.block_angle[b, j],
+                           self.block_xy[b, order], self.block_angle[b, order], cfg.block_size)
+        for t in order[gaps <= cfg.connect_distance]:
+            if self._join(b, j, t):
+                return
+
+    def _accepts(self, b: int, tj: int, new_xy: np.ndarray, new_angle: float, z: int) -> bool:
+        """Whether the schema lets a block of type ``tj`` placed at ``new_xy`` touch block ``z``."""
+        tz = self.block_type[b, z]
+        side_j = side_of(*(self.block_xy[b, z] - new_xy), new_angle)
+        side_z = side_of(*(new_xy - self.block_xy[b, z]), self.block_angle[b, z])
+        return bool(self.accepts[tj, side_j, tz] and self.accepts[tz, side_z, tj])
 
     def _join(self, b: int, j: int, t: int) -> bool:
         """Try to connect free block ``j`` to block ``t``; True if the connection was made."""
@@ -328,6 +359,9 @@ class ConstructionCore:
         new_xy = xt + size * np.array([c * nx - s * ny, s * nx + c * ny])
         quarter = np.pi / 2
         new_angle = at + quarter * np.round((self.block_angle[b, j] - at) / quarter)
+        tj = self.block_type[b, j]
+        if not self._accepts(b, tj, new_xy, new_angle, t):
+            return False  # the usual refusal, retried every step a team pushes: decide it first
         # the place must be free: when the schema refuses a zone block, the next candidate's
         # side may be that very zone block's place, or a free block may lie across it
         others = self.block_state[b] != 0
@@ -342,13 +376,8 @@ class ConstructionCore:
             and square_gap(new_xy, new_angle, self.block_xy[b, z], self.block_angle[b, z],
                            size) <= cfg.connect_distance
         ]
-        tj = self.block_type[b, j]
-        for z in neighbours:
-            tz = self.block_type[b, z]
-            side_j = side_of(*(self.block_xy[b, z] - new_xy), new_angle)
-            side_z = side_of(*(new_xy - self.block_xy[b, z]), self.block_angle[b, z])
-            if not (self.accepts[tj, side_j, tz] and self.accepts[tz, side_z, tj]):
-                return False
+        if not all(self._accepts(b, tj, new_xy, new_angle, z) for z in neighbours[1:]):
+            return False
         zones = sorted({int(self.block_zone[b, z]) for z in neighbours if self.block_zone[b, z] >= 0})
         live = set(self.block_zone[b][self.block_zone[b] >= 0].tolist())
         if zones:
