@@ -120,6 +120,27 @@ def test_batched_face_equals_separate_parallel_envs(env_id: str):
     assert not np.allclose(batch.core.robot_xy, start)  # the worlds did evolve
 
 
+def test_threaded_stepping_gives_the_same_worlds_as_stepping_in_turn():
+    from swarmenv.controllers import make_baseline
+
+    seeds, morph = list(range(20, 27)), 3  # 7 worlds over 3 threads: uneven groups
+    envs = [swarmenv.batched_env("construction-level3", n_worlds=len(seeds), morphology=morph,
+                                 threads=t) for t in (1, 3)]
+    obs = [e.reset(seed=seeds) for e in envs]
+    ctrl = make_baseline("reactive", morph)  # pushes blocks: attaching and connecting happen
+    for _ in range(400):
+        act = ctrl.act(obs[0])
+        out = [e.step(act) for e in envs]
+        np.testing.assert_array_equal(out[0][0], out[1][0])
+        np.testing.assert_array_equal(out[0][1], out[1][1])
+        obs = [o[0] for o in out]
+    np.testing.assert_array_equal(envs[0].core.robot_xy, envs[1].core.robot_xy)
+    np.testing.assert_array_equal(envs[0].core.block_state, envs[1].core.block_state)
+    assert envs[0].counts().sum() > 0  # blocks did connect along the way
+    with pytest.raises(ValueError, match="threads must be a positive integer, got 0"):
+        swarmenv.batched_env("construction-level3", threads=0)
+
+
 @pytest.mark.parametrize(("morphology", "n"), [(1, 11), (2, 8), (3, 4), (4, 6), (5, 11),
                                                ("sectors-3-r20", 3), ("sectors-10-r50", 10)])
 def test_observation_length_is_the_sensor_count(morphology, n: int):

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from functools import cache
+from itertools import pairwise
 
 import numpy as np
 import pymunk
@@ -17,6 +20,12 @@ except ImportError:  # pragma: no cover - other pymunk builds fall back to the p
     _ffi = _lib = None
 
 __all__ = ["WorldBatch"]
+
+
+@cache
+def _pool(threads: int) -> ThreadPoolExecutor:
+    """One thread pool per size for the process: batches are rebuilt every reset, pools are not."""
+    return ThreadPoolExecutor(threads, thread_name_prefix="swarmenv-step")
 
 # the pymunk.Space bookkeeping that WorldBatch.step checks before stepping a space in C alone
 _FAST_STEP = all(hasattr(pymunk.Space(), a) for a in (
@@ -93,8 +102,11 @@ class WorldBatch:
     :meth:`reindex` re-reads it for the worlds where that happened.
     """
 
-    def __init__(self, worlds: Sequence[World]) -> None:
+    def __init__(self, worlds: Sequence[World], threads: int = 1) -> None:
+        if not isinstance(threads, (int, np.integer)) or isinstance(threads, bool) or threads < 1:
+            raise ValueError(f"threads must be a positive integer, got {threads!r}")
         self.worlds = list(worlds)
+        self.threads = int(threads)
         first = self.worlds[0]
         self.n_robots = len(first.robots)
         self.n_blocks = len(first.blocks)
@@ -206,17 +218,34 @@ class WorldBatch:
         ``Space.step`` to do around the C step (no bodies to check, nothing added or removed
         while locked, no post-step callbacks or collision handlers) is stepped by the C call
         alone: the same ``cpSpaceStep``, without the wrapper's per-call cost.
+
+        With ``threads > 1`` the worlds are stepped in that many contiguous groups on a
+        thread pool: ``cpSpaceStep`` runs without the GIL, and the worlds share nothing
+        but the never-stepped control space, so the result is the same as stepping in turn.
         """
+        n = len(self.worlds)
+        if self.threads == 1 or n < 2:
+            self._step_range(0, n, dt, substeps, read)
+            return
+        bounds = np.linspace(0, n, min(self.threads, n) + 1).astype(int)
+        jobs = [_pool(self.threads).submit(self._step_range, int(lo), int(hi), dt, substeps, read)
+                for lo, hi in pairwise(bounds)]
+        for job in jobs:
+            job.result()  # re-raises a group's error here
+
+    def _step_range(self, lo: int, hi: int, dt: float, substeps: int, read: bool) -> None:
         if _lib is None or not _FAST_STEP:  # pragma: no cover - other pymunk builds
-            for i, w in enumerate(self.worlds):
-                w.step(dt, substeps)
+            for i in range(lo, hi):
+                self.worlds[i].step(dt, substeps)
                 if read:
                     self.read_world(i)
             return
         h = dt / substeps  # as World.step divides it
         step = _lib.cpSpaceStep
         each = _lib.cpSpaceEachBody
-        for w, (space, fn, data, arr) in zip(self.worlds, self._get_args, strict=True):
+        for i in range(lo, hi):
+            w = self.worlds[i]
+            space, fn, data, arr = self._get_args[i]
             py = w.space
             if (py._bodies_to_check or py._add_later or py._remove_later
                     or py._post_step_callbacks or py._handlers or py.threaded):

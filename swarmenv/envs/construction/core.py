@@ -43,9 +43,12 @@ class ConstructionCore:
     """
 
     def __init__(self, config: ConstructionConfig, morphology: int | str | Morphology = 3,
-                 n_worlds: int = 1) -> None:
+                 n_worlds: int = 1, threads: int = 1) -> None:
         if not isinstance(n_worlds, (int, np.integer)) or n_worlds < 1:
             raise ValueError(f"n_worlds must be a positive integer, got {n_worlds!r}")
+        if not isinstance(threads, (int, np.integer)) or isinstance(threads, bool) or threads < 1:
+            raise ValueError(f"threads must be a positive integer, got {threads!r}")
+        self.threads = int(threads)
         self.config = config
         self.morphology = get(morphology)
         self.n_worlds = int(n_worlds)
@@ -87,7 +90,7 @@ class ConstructionCore:
             gc.collect()
         gc.disable()
         try:
-            self.io = WorldBatch([self._build(lay, controls) for lay in layouts])
+            self.io = WorldBatch([self._build(lay, controls) for lay in layouts], self.threads)
         finally:
             if gc_was_on:
                 gc.enable()

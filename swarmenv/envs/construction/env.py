@@ -105,9 +105,10 @@ class BatchedConstructionEnv:
 
     def __init__(self, preset: str | ConstructionConfig = "level3", n_worlds: int = 1,
                  morphology: int | str | Morphology = 3, render_mode: str | None = None,
-                 **config: Any) -> None:
+                 threads: int = 1, **config: Any) -> None:
+        """``threads`` steps the worlds' physics in that many groups at once (same results)."""
         self.config = make_config(preset, **config)
-        self.core = ConstructionCore(self.config, morphology, n_worlds)
+        self.core = ConstructionCore(self.config, morphology, n_worlds, threads)
         self.morphology = self.core.morphology
         self.n_worlds = self.core.n_worlds
         self.n_robots = self.config.n_robots
