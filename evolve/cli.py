@@ -40,6 +40,11 @@ def _run_parser() -> argparse.ArgumentParser:
     p.add_argument("--validation-top", type=int, default=3, metavar="K",
                    help="best genomes of each generation scored on its held-out layouts, with the "
                         "champion")
+    p.add_argument("--race-top", type=int, default=0, metavar="K",
+                   help="best K genomes of each generation re-scored on --race-lifetimes more "
+                        "layouts before breeding (0: off)")
+    p.add_argument("--race-lifetimes", type=int, default=10, metavar="N",
+                   help="extra layouts each raced genome runs")
     p.add_argument("--max-weight", type=float, default=EvolveConfig.max_weight,
                    help="largest substrate weight (the CPPN's output scale; default 1.5, the "
                         "spec's 5.0 saturates the network)")
@@ -86,6 +91,7 @@ def _cmd_run(argv: list[str]) -> int:
                               layouts=args.layouts,
                               validation_lifetimes=args.validation_lifetimes,
                               validation_top=args.validation_top,
+                              race_top=args.race_top, race_lifetimes=args.race_lifetimes,
                               carry_fitness=args.carry_fitness,
                               max_weight=args.max_weight, threshold=args.threshold,
                               seed=args.seed, workers=0 if args.workers is None else args.workers,
@@ -207,6 +213,8 @@ def _cmd_sweep(argv: list[str]) -> int:
     p.add_argument("--neat-config", default=None)
     p.add_argument("--validation-lifetimes", type=int, default=None, help="default 20")
     p.add_argument("--validation-top", type=int, default=None, help="default 3")
+    p.add_argument("--race-top", type=int, default=None, help="default 0 (no racing)")
+    p.add_argument("--race-lifetimes", type=int, default=None, help="default 10")
     p.add_argument("--reevaluation-lifetimes", type=int, default=20)
     p.add_argument("--workers", type=int, default=1, help="worker processes of each cell")
     p.add_argument("--parallel", type=int, default=0,
@@ -223,7 +231,8 @@ def _cmd_sweep(argv: list[str]) -> int:
                 generations=args.generations, population=args.population,
                 lifetimes=args.lifetimes, steps=args.steps, robots=args.robots,
                 layouts=args.layouts, neat_config=args.neat_config,
-                validation_lifetimes=args.validation_lifetimes, validation_top=args.validation_top)
+                validation_lifetimes=args.validation_lifetimes, validation_top=args.validation_top,
+                race_top=args.race_top, race_lifetimes=args.race_lifetimes)
     print(f"{out}: every cell finished; python -m evolve matrix {out}")
     return 0
 

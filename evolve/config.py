@@ -53,6 +53,11 @@ class EvolveConfig:
     """Held-out layouts a generation the champion is chosen on; 0 takes the best training fitness."""
     validation_top: int = 3
     """Best genomes of a generation (by training fitness) scored on its held-out layouts."""
+    race_top: int = 0
+    """Best genomes of a generation (by their first score) re-scored on race_lifetimes more layouts
+    before breeding, so the ranking that picks elites and parents is less luck; 0: no racing."""
+    race_lifetimes: int = 10
+    """Extra training layouts each raced genome runs (the same for all raced genomes)."""
     carry_fitness: bool = False
     """An elite (a genome kept unchanged) scores its mean over all the layouts it ran, not the last 5."""
     seed: int = 0
@@ -87,7 +92,7 @@ class EvolveConfig:
                 raise ConfigError(f"{name} must be a positive integer, got {value!r}")
         if self.layouts not in LAYOUTS:
             raise ConfigError(f"unknown layouts {self.layouts!r}; valid: {', '.join(LAYOUTS)}")
-        for name in ("validation_lifetimes", "validation_top"):
+        for name in ("validation_lifetimes", "validation_top", "race_top", "race_lifetimes"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 raise ConfigError(f"{name} must be an integer >= 0, got {value!r}")
@@ -102,6 +107,11 @@ class EvolveConfig:
             raise ConfigError(f"max_weight must be positive, got {self.max_weight}")
         if not isinstance(self.carry_fitness, bool):
             raise ConfigError(f"carry_fitness must be true or false, got {self.carry_fitness!r}")
+        if self.race_top and not self.race_lifetimes:
+            raise ConfigError("race_lifetimes must be at least 1 when race_top > 0")
+        if self.race_top > self.population:
+            raise ConfigError(f"race_top ({self.race_top}) cannot exceed the population "
+                              f"({self.population})")
         if self.validation_lifetimes and not self.validation_top:
             raise ConfigError("validation_top must be at least 1 when validation_lifetimes > 0")
         if not isinstance(self.workers, int) or self.workers < 0:

@@ -142,13 +142,18 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
             seeds = training_seeds(config, gen)
             evaluated: list[neat.DefaultGenome] = []
 
-            def fitness_function(genomes, neat_cfg, seeds=seeds, evaluated=evaluated):
+            def fitness_function(genomes, neat_cfg, seeds=seeds, evaluated=evaluated, gen=gen):
                 with _evolution_random_kept():
                     fit, _ = evaluator.evaluate([g for _, g in genomes], neat_cfg, seeds)
-                for (_, g), f in zip(genomes, fit.mean(axis=1), strict=True):
+                    rows = list(fit)
+                    if config.race_top:
+                        rows = _race(rows, genomes, config, gen,
+                                     lambda gs, s: evaluator.evaluate(gs, neat_cfg, s)[0])
+                means = fit.mean(axis=1) if not config.race_top else [r.mean() for r in rows]
+                for (_, g), f in zip(genomes, means, strict=True):
                     g.fitness = float(f)
                 if config.carry_fitness:
-                    _carry(carried, genomes, fit)
+                    _carry(carried, genomes, rows)
                 evaluated.extend(g for _, g in genomes)
 
             n_species = len(pop.species.species)
@@ -179,13 +184,42 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
     return load_run(path)
 
 
-def _carry(carried: dict[int, tuple[float, int]], genomes, fit: np.ndarray) -> None:
+RACE_STREAM = 3_000_000
+"""Racing layouts come from this 'generation' of the run's seed, plus the generation."""
+
+
+def race_seeds(config: EvolveConfig, generation: int) -> list[int]:
+    """The extra layouts the raced genomes of one generation run (training layouts too)."""
+    return generation_seeds(config.seed, RACE_STREAM + generation, config.race_lifetimes)
+
+
+def _race(rows: list[np.ndarray], genomes, config: EvolveConfig, generation: int,
+          evaluate) -> list[np.ndarray]:
+    """Re-score the ``race_top`` best genomes on more layouts; their rows grow by those.
+
+    Among the better half of a late population two 5-layout scores of the same genomes barely
+    agree (rank correlation 0.23 at level 3), so elites and parents were chosen mostly by luck.
+    The best few by the first score run more layouts; their means regress toward what they
+    are worth before neat-python ranks them. Ties go to the lower key, as everywhere.
+    """
+    first = np.array([row.mean() for row in rows])
+    keys = np.array([key for key, _ in genomes])
+    top = np.lexsort((keys, -first))[:config.race_top]
+    extra = evaluate([genomes[i][1] for i in top], race_seeds(config, generation))
+    rows = list(rows)
+    for i, more in zip(top, extra, strict=True):
+        rows[i] = np.concatenate([rows[i], more])
+    return rows
+
+
+def _carry(carried: dict[int, tuple[float, int]], genomes, fit) -> None:
     """Give each genome its mean training fitness over every generation it ran in.
 
     Elites come back unchanged under their keys, and a new 5-layout score of theirs is as
     noisy as the one that made them elites; the mean over all their layouts lets a lucky one
     regress and a good one keep its place. Keys not in this generation are dropped: a genome
-    that left the population does not come back.
+    that left the population does not come back. ``fit`` holds one row of lifetimes a genome
+    (raced genomes have longer rows).
     """
     now = {}
     for (key, g), row in zip(genomes, fit, strict=True):

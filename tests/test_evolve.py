@@ -229,6 +229,8 @@ def test_morphology_5_records_the_sensor_flags(tmp_path: Path):
     (["--max-weight", "0"], "max_weight must be positive, got 0.0"),
     (["--threshold", "1.5"], "threshold must be in [0, 1)"),
     (["--resume", "/tmp", "--population", "50"], "--population cannot change a run being resumed"),
+    (["--race-top", "200"], "race_top (200) cannot exceed the population (150)"),
+    (["--race-top", "5", "--race-lifetimes", "0"], "race_lifetimes must be at least 1"),
 ])
 def test_bad_input_exits_2_with_one_line(args, message):
     proc = cli(*args, check=False)
@@ -425,3 +427,46 @@ def test_carry_fitness_reaches_the_elites_and_resumes_to_the_same_result(tmp_pat
     pd.testing.assert_frame_equal(stats_without_seconds(whole.path), stats_without_seconds(split.path))
     assert (whole.path / "champion.json").read_text() == (split.path / "champion.json").read_text()
     assert len(seen) == 6 and seen[5] == seen[2]  # the resumed generation carried the same
+
+
+def test_racing_scores_the_best_genomes_on_more_layouts_and_resumes_to_the_same_result(
+        tmp_path: Path, monkeypatch):
+    import copy
+
+    import evolve.loop as loop
+    from evolve.evaluation import Evaluator
+
+    calls = []
+    original = loop._race
+
+    def spy(rows, genomes, config, generation, evaluate):
+        out = original(rows, genomes, config, generation, evaluate)
+        calls.append((generation, [len(r) for r in out], [r.mean() for r in out],
+                      [copy.deepcopy(g) for _, g in genomes]))
+        return out
+
+    monkeypatch.setattr(loop, "_race", spy)
+    values = dict(task="level1", morphology="3", population=12, lifetimes=2, steps=60, workers=1,
+                  validation_lifetimes=2, validation_top=2, race_top=4, race_lifetimes=3)
+    whole = evolve.run(evolve.EvolveConfig(generations=3, **values), tmp_path / "whole",
+                       progress=False)
+    gen, lengths, means, genomes = calls[0]
+    assert gen == 0 and sorted(lengths) == [2] * 8 + [5] * 4
+    row = whole.stats.iloc[0]  # the generation's fitness is the raced means
+    assert row.best_fitness == pytest.approx(max(means))
+    assert row.mean_fitness == pytest.approx(np.mean(means))
+    # the raced four are the best four by their first two layouts, each now run on five
+    cfg = whole.config
+    with Evaluator("level1", "3", cfg.robots, 60, 1, "processes", cfg.threshold,
+                   cfg.max_weight) as ev:
+        first, _ = ev.evaluate(genomes, whole.neat_config, loop.training_seeds(cfg, 0))
+        more, _ = ev.evaluate(genomes, whole.neat_config, loop.race_seeds(cfg, 0))
+    raced = [i for i, n in enumerate(lengths) if n == 5]
+    assert set(raced) == set(np.lexsort(([g.key for g in genomes], -first.mean(1)))[:4])
+    for i in raced:
+        assert means[i] == pytest.approx(np.concatenate([first[i], more[i]]).mean())
+    split = evolve.run(evolve.EvolveConfig(generations=2, **values), tmp_path / "split",
+                       progress=False)
+    split = evolve.run(None, split.path, resume=True, generations=3, progress=False)
+    pd.testing.assert_frame_equal(stats_without_seconds(whole.path), stats_without_seconds(split.path))
+    assert (whole.path / "champion.json").read_text() == (split.path / "champion.json").read_text()
