@@ -149,9 +149,8 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
                     if config.race_top:
                         rows = _race(rows, genomes, config, gen,
                                      lambda gs, s: evaluator.evaluate(gs, neat_cfg, s)[0])
-                means = fit.mean(axis=1) if not config.race_top else [r.mean() for r in rows]
-                for (_, g), f in zip(genomes, means, strict=True):
-                    g.fitness = float(f)
+                for (_, g), row in zip(genomes, rows, strict=True):
+                    g.fitness = float(row.mean())  # the bits of fit.mean(axis=1) (checked)
                 if config.carry_fitness:
                     _carry(carried, genomes, rows)
                 evaluated.extend(g for _, g in genomes)

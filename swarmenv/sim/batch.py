@@ -19,7 +19,14 @@ try:  # pymunk's own cffi handles: lets a batch call skip per-call set-up (see _
 except ImportError:  # pragma: no cover - other pymunk builds fall back to the public API
     _ffi = _lib = None
 
-__all__ = ["WorldBatch"]
+__all__ = ["WorldBatch", "check_threads"]
+
+
+def check_threads(threads: int) -> int:
+    """``threads`` as an int, or a ValueError saying what is valid."""
+    if not isinstance(threads, (int, np.integer)) or isinstance(threads, bool) or threads < 1:
+        raise ValueError(f"threads must be a positive integer, got {threads!r}")
+    return int(threads)
 
 
 @cache
@@ -103,10 +110,8 @@ class WorldBatch:
     """
 
     def __init__(self, worlds: Sequence[World], threads: int = 1) -> None:
-        if not isinstance(threads, (int, np.integer)) or isinstance(threads, bool) or threads < 1:
-            raise ValueError(f"threads must be a positive integer, got {threads!r}")
+        self.threads = check_threads(threads)
         self.worlds = list(worlds)
-        self.threads = int(threads)
         first = self.worlds[0]
         self.n_robots = len(first.robots)
         self.n_blocks = len(first.blocks)

@@ -21,7 +21,7 @@ from swarmenv.envs.construction.layout import Layout, sample_layout
 from swarmenv.envs.construction.schema import side_of, side_table
 from swarmenv.morphologies import Morphology, get
 from swarmenv.sensing.sensors import Scene, SensorBank
-from swarmenv.sim.batch import WorldBatch
+from swarmenv.sim.batch import WorldBatch, check_threads
 from swarmenv.sim.drive import wheel_velocities
 from swarmenv.sim.seeding import reset_seeds
 from swarmenv.sim.world import World
@@ -46,9 +46,7 @@ class ConstructionCore:
                  n_worlds: int = 1, threads: int = 1) -> None:
         if not isinstance(n_worlds, (int, np.integer)) or n_worlds < 1:
             raise ValueError(f"n_worlds must be a positive integer, got {n_worlds!r}")
-        if not isinstance(threads, (int, np.integer)) or isinstance(threads, bool) or threads < 1:
-            raise ValueError(f"threads must be a positive integer, got {threads!r}")
-        self.threads = int(threads)
+        self.threads = check_threads(threads)  # now, not at the first reset that builds worlds
         self.config = config
         self.morphology = get(morphology)
         self.n_worlds = int(n_worlds)
@@ -326,23 +324,24 @@ class ConstructionCore:
         for b in np.unique(bs[rows]):
             for row in np.nonzero(bs == b)[0]:  # this world's pushed blocks, in index order
                 j = js[row]
-                if b in moved:
-                    if self.block_state[b, j] == FREE:
-                        self._join_nearest(b, j, reach)
-                elif any(self._join(b, j, t) for t in ts[rows == row]):
+                if b not in moved:
+                    candidates = ts[rows == row]
+                elif self.block_state[b, j] == FREE:
+                    candidates = self._candidates(b, j, reach)
+                else:
+                    continue
+                if any(self._join(b, j, t) for t in candidates):
                     moved.add(int(b))
 
-    def _join_nearest(self, b: int, j: int, reach: float) -> None:
-        """Connect free block ``j`` to the nearest block that accepts it, measured now."""
+    def _candidates(self, b: int, j: int, reach: float) -> np.ndarray:
+        """Blocks free block ``j`` is close enough to join, nearest first, measured now."""
         cfg = self.config
         d = np.hypot(*(self.block_xy[b] - self.block_xy[b, j]).T)
         order = np.argsort(d)
         order = order[(order != j) & (d[order] <= reach)]
         gaps = square_gaps(self.block_xy[b, j], self.block_angle[b, j],
                            self.block_xy[b, order], self.block_angle[b, order], cfg.block_size)
-        for t in order[gaps <= cfg.connect_distance]:
-            if self._join(b, j, t):
-                return
+        return order[gaps <= cfg.connect_distance]
 
     def _accepts(self, b: int, tj: int, new_xy: np.ndarray, new_angle: float, z: int) -> bool:
         """Whether the schema lets a block of type ``tj`` placed at ``new_xy`` touch block ``z``."""
