@@ -3,12 +3,17 @@
 A genome's training fitness is its mean over a few layouts drawn for its generation. The
 maximum of that over every genome of every generation is mostly luck: at level 3 the genome
 it picks scores a fraction of what it scored on its own layouts when run on new ones. Here
-the best few genomes of each generation by training fitness, and the champion so far, are
-scored on that generation's held-out layouts (never trained on, apart from the final
-re-evaluation's). Each genome keeps the running mean of every held-out score it got, and the
-champion is the candidate with the best running mean. Because the champion is scored again
-every generation on new layouts, a lucky estimate regresses instead of becoming a bar that
-better genomes of later generations cannot clear.
+the best few genomes of each generation by training fitness, and a small pool of contenders
+kept from earlier generations (the champion among them), are scored on that generation's
+held-out layouts (never trained on, apart from the final re-evaluation's). Each genome keeps
+the running mean of every held-out score it got.
+
+Crowning on one held-out score is a winner's curse of its own: over 100 generations some
+300 genomes get one, and the best of those is inflated by a few standard errors while the
+champion's long mean regresses (the champions of both 100-generation level-3 runs that chose
+this way scored 0.17 and 0.15 held out, 0.14 and 0.13 on new layouts). So a genome must be
+scored on ``confirm`` held-out sets before it can take the crown, and contenders are scored
+again every generation, on the same layouts as the champion, until they fall out of the pool.
 """
 
 from __future__ import annotations
@@ -32,23 +37,48 @@ class ChampionSelector:
     """Keeps the champion of a run: the best genome on held-out layouts.
 
     With ``lifetimes = 0`` there are no held-out layouts and the champion is the genome with
-    the best training fitness, as in the papers. The selector is plain data and is pickled
-    into every checkpoint, so a resumed run chooses exactly as an uninterrupted one.
+    the best training fitness, as in the papers. ``pool = confirm = 1`` is the rule of runs
+    recorded before contenders existed (a candidate takes the crown on one held-out score).
+    The selector is plain data and is pickled into every checkpoint, so a resumed run
+    chooses exactly as an uninterrupted one.
     """
 
-    def __init__(self, seed: int, lifetimes: int, top: int) -> None:
+    def __init__(self, seed: int, lifetimes: int, top: int, pool: int = 1,
+                 confirm: int = 1) -> None:
         self.seed = seed
         self.lifetimes = lifetimes
         self.top = top
+        self.pool = pool
+        self.confirm = confirm
         self.totals: dict[int, float] = {}
         """Sum of the held-out fitness of every layout each genome was scored on, by key."""
         self.scored_in: dict[int, list[int]] = {}
         """The generations whose held-out layouts scored each genome."""
+        self.contenders: list[neat.DefaultGenome] = []
+        """Copies of the genomes scored again next generation, best running mean first (the
+        champion always among them)."""
+        self.found: dict[int, int] = {}
+        """The generation whose training fitness each contender's copy carries (it entered then)."""
         self.champion: neat.DefaultGenome | None = None
         self.generation = -1
         """The generation in which the champion took the lead."""
         self.score = -np.inf
         """The champion's running held-out mean (its training fitness without held-out layouts)."""
+
+    def __setstate__(self, state: dict) -> None:
+        # checkpoints written before contenders existed: the old rule, which they ran under
+        state.setdefault("pool", 1)
+        state.setdefault("confirm", 1)
+        champion = state.get("champion")
+        state.setdefault("contenders", [champion] if champion is not None else [])
+        state.setdefault("found", {champion.key: state["generation"]} if champion else {})
+        self.__dict__.update(state)
+
+    @property
+    def found_in(self) -> int:
+        """The generation whose training fitness the champion's copy carries."""
+        return self.found.get(self.champion.key, self.generation) if self.lifetimes else \
+            self.generation
 
     def held_out_seeds(self, generation: int) -> list[int]:
         """The held-out layouts of one generation (none without held-out lifetimes)."""
@@ -74,16 +104,24 @@ class ChampionSelector:
                 self.generation, self.score = generation, float(best.fitness)
             return float(best.fitness)
         chosen = ranked[:self.top]
-        pool = list(chosen)
-        if self.champion is not None and self.champion.key not in {g.key for g in chosen}:
-            pool.append(self.champion)
+        kept = {g.key: g for g in self.contenders}
+        # a copy keeps the training fitness the genome had when it entered the pool
+        pool = [kept[g.key] if g.key in kept else copy.deepcopy(g) for g in chosen]
+        pool += [g for g in self.contenders if g.key not in {c.key for c in chosen}]
+        for g in pool:
+            self.found.setdefault(g.key, generation)
         fit = evaluate(pool, self.held_out_seeds(generation))
         for g, row in zip(pool, fit, strict=True):
             self.totals[g.key] = self.totals.get(g.key, 0.0) + float(row.sum())
             self.scored_in.setdefault(g.key, []).append(generation)
-        key = max((g.key for g in pool), key=lambda k: (self.mean(k), -k))
-        if self.champion is None or key != self.champion.key:
-            self.champion = copy.deepcopy(next(g for g in pool if g.key == key))
+        # ties go to the lower key, as everywhere
+        by_mean = sorted(pool, key=lambda g: (-self.mean(g.key), g.key))
+        need = min(self.confirm, max(len(self.scored_in[g.key]) for g in pool))
+        best = next(g for g in by_mean if len(self.scored_in[g.key]) >= need)
+        if self.champion is None or best.key != self.champion.key:
+            self.champion = best
             self.generation = generation
-        self.score = self.mean(key)
+        self.score = self.mean(best.key)
+        self.contenders = [best, *[g for g in by_mean if g is not best][:self.pool - 1]]
+        self.found = {g.key: self.found[g.key] for g in self.contenders}
         return max(self.mean(g.key) for g in chosen)

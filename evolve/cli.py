@@ -34,12 +34,18 @@ def _run_parser() -> argparse.ArgumentParser:
     p.add_argument("--layouts", default="new", choices=LAYOUTS,
                    help="new layouts every generation (default), or the same ones all run as "
                         "in the papers")
-    p.add_argument("--validation-lifetimes", type=int, default=20, metavar="N",
-                   help="held-out layouts a generation the champion is chosen on (0: best training "
-                        "fitness)")
-    p.add_argument("--validation-top", type=int, default=3, metavar="K",
+    p.add_argument("--validation-lifetimes", type=int, default=EvolveConfig.validation_lifetimes,
+                   metavar="N", help="held-out layouts a generation the champion is chosen on (0: "
+                                     "best training fitness)")
+    p.add_argument("--validation-top", type=int, default=EvolveConfig.validation_top, metavar="K",
                    help="best genomes of each generation scored on its held-out layouts, with the "
-                        "champion")
+                        "contenders")
+    p.add_argument("--validation-pool", type=int, default=EvolveConfig.validation_pool,
+                   metavar="K", help="contenders (the champion among them) scored again on every "
+                                     "generation's held-out layouts")
+    p.add_argument("--validation-confirm", type=int, default=EvolveConfig.validation_confirm,
+                   metavar="N", help="held-out sets a genome needs before it can become the "
+                                     "champion")
     p.add_argument("--race-top", type=int, default=0, metavar="K",
                    help="best K genomes of each generation re-scored on --race-lifetimes more "
                         "layouts before breeding (0: off)")
@@ -91,6 +97,8 @@ def _cmd_run(argv: list[str]) -> int:
                               layouts=args.layouts,
                               validation_lifetimes=args.validation_lifetimes,
                               validation_top=args.validation_top,
+                              validation_pool=args.validation_pool,
+                              validation_confirm=args.validation_confirm,
                               race_top=args.race_top, race_lifetimes=args.race_lifetimes,
                               carry_fitness=args.carry_fitness,
                               max_weight=args.max_weight, threshold=args.threshold,
@@ -211,8 +219,10 @@ def _cmd_sweep(argv: list[str]) -> int:
     p.add_argument("--robots", type=int, default=None, help="default: the task's")
     p.add_argument("--layouts", default=None, choices=LAYOUTS)
     p.add_argument("--neat-config", default=None)
-    p.add_argument("--validation-lifetimes", type=int, default=None, help="default 20")
+    p.add_argument("--validation-lifetimes", type=int, default=None, help="default 10")
     p.add_argument("--validation-top", type=int, default=None, help="default 3")
+    p.add_argument("--validation-pool", type=int, default=None, help="default 6")
+    p.add_argument("--validation-confirm", type=int, default=None, help="default 3")
     p.add_argument("--race-top", type=int, default=None, help="default 0 (no racing)")
     p.add_argument("--race-lifetimes", type=int, default=None, help="default 10")
     p.add_argument("--reevaluation-lifetimes", type=int, default=20)
@@ -232,6 +242,7 @@ def _cmd_sweep(argv: list[str]) -> int:
                 lifetimes=args.lifetimes, steps=args.steps, robots=args.robots,
                 layouts=args.layouts, neat_config=args.neat_config,
                 validation_lifetimes=args.validation_lifetimes, validation_top=args.validation_top,
+                validation_pool=args.validation_pool, validation_confirm=args.validation_confirm,
                 race_top=args.race_top, race_lifetimes=args.race_lifetimes)
     print(f"{out}: every cell finished; python -m evolve matrix {out}")
     return 0

@@ -22,6 +22,10 @@ TASKS = ("level1", "level2", "level3", "watson")
 LAYOUTS = ("new", "fixed")
 
 BACKENDS = ("processes", "ray")
+
+RECORDED_BEFORE = {"validation_pool": 1, "validation_confirm": 1}
+"""Settings a run directory recorded before they existed ran as these: the champion was
+crowned on one held-out score (evolve.champion)."""
 """How training layouts are drawn: new every generation, or fixed for the whole run."""
 
 
@@ -49,10 +53,14 @@ class EvolveConfig:
     """Robots per team; None takes the task preset's (15 for the levels, 30 watson)."""
     layouts: str = "new"
     """'new': new random layouts every generation; 'fixed': the same ones all run (the papers')."""
-    validation_lifetimes: int = 20
+    validation_lifetimes: int = 10
     """Held-out layouts a generation the champion is chosen on; 0 takes the best training fitness."""
     validation_top: int = 3
     """Best genomes of a generation (by training fitness) scored on its held-out layouts."""
+    validation_pool: int = 6
+    """Contenders (the champion among them) kept and scored again on every generation's held-out layouts."""
+    validation_confirm: int = 3
+    """Held-out sets (generations) a genome must be scored on before it can become the champion."""
     race_top: int = 0
     """Best genomes of a generation (by their first score) re-scored on race_lifetimes more layouts
     before breeding, so the ranking that picks elites and parents is less luck; 0: no racing."""
@@ -96,6 +104,10 @@ class EvolveConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 raise ConfigError(f"{name} must be an integer >= 0, got {value!r}")
+        for name in ("validation_pool", "validation_confirm"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                raise ConfigError(f"{name} must be a positive integer, got {value!r}")
         for name in ("threshold", "max_weight"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
@@ -151,6 +163,9 @@ class EvolveConfig:
         if unknown:
             raise ConfigError(f"unknown setting(s) {', '.join(unknown)}; valid: "
                               f"{', '.join(cls.field_names())}")
+        if recorded:
+            # what runs recorded before a setting existed ran under
+            values = {**RECORDED_BEFORE, **values}
         name = values.get("neat_config")
         if recorded and name is not None and name not in neat_presets and not Path(name).is_file():
             config = cls(**{**values, "neat_config": None})

@@ -129,7 +129,8 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
     else:
         pop = neat.Population(neat_config, seed=config.seed)
         rows = []
-        selector = ChampionSelector(config.seed, config.validation_lifetimes, config.validation_top)
+        selector = ChampionSelector(config.seed, config.validation_lifetimes, config.validation_top,
+                                    config.validation_pool, config.validation_confirm)
         carried = {}
     # key -> (sum of training fitness over its lifetimes, lifetimes), for carry_fitness
     with Evaluator(config.task, config.morphology, config.robots, config.steps, config.workers,
@@ -167,6 +168,7 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
                          "n_species": n_species, "seconds": round(time.perf_counter() - t0, 3)})
             write_stats(path / "stats.csv", rows)
             write_champion(path, selector.champion, neat_config, generation=selector.generation,
+                           found=selector.found_in,
                            task=config.task, morphology=config.morphology,
                            validation_fitness=selector.score if selector.lifetimes else None)
             checkpoint.save(ckpt_dir / f"generation-{pop.generation:05d}.pkl", pop,

@@ -28,7 +28,8 @@ __all__ = ["RUN_SETTINGS", "Cell", "SweepError", "SweepSpec", "cells", "load_spe
            "sweep"]
 
 RUN_SETTINGS = ("generations", "population", "lifetimes", "steps", "robots", "layouts",
-                "validation_lifetimes", "validation_top", "race_top", "race_lifetimes",
+                "validation_lifetimes", "validation_top", "validation_pool", "validation_confirm",
+                "race_top", "race_lifetimes",
                 "neat_config")
 """EvolveConfig fields a sweep may set for all its cells."""
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import neat
 import numpy as np
 import pytest
@@ -64,6 +66,58 @@ def test_a_lucky_champion_regresses_and_loses_the_lead():
     # every generation's held-out layouts are new
     assert sel.held_out_seeds(0) != sel.held_out_seeds(1)
     assert sel.held_out_seeds(0) == generation_seeds(0, VALIDATION_STREAM, 4)
+
+
+def test_a_challenger_must_be_confirmed_on_more_held_out_layouts_before_it_is_crowned():
+    g = _genomes(6)
+    held_out = HeldOut({g[0].key: 0.2, g[1].key: 0.1})
+    sel = ChampionSelector(seed=0, lifetimes=4, top=2, pool=3, confirm=2)
+
+    def generation(n: int, best: tuple[int, int]) -> None:
+        for i, genome in enumerate(g):
+            genome.fitness = 0.9 - 0.1 * i if i in best else 0.0
+        sel.update(g, n, held_out)
+
+    generation(0, (0, 1))  # nobody has two sets yet: the best single score leads
+    assert sel.champion.key == g[0].key and [c.key for c in sel.contenders] == [g[0].key, g[1].key]
+    # g[2] is lucky on its first held-out set, but one set does not crown it
+    held_out.scores.update({g[2].key: 0.5, g[3].key: 0.05})
+    generation(1, (2, 3))
+    assert held_out.asked[-4:] == [g[2].key, g[3].key, g[0].key, g[1].key]
+    assert sel.champion.key == g[0].key and sel.score == pytest.approx(0.2)
+    assert [c.key for c in sel.contenders] == [g[0].key, g[2].key, g[1].key]  # g[3] dropped
+    # the contenders are scored again on new layouts, g[3] is not; g[2] regresses to 0.4 and,
+    # confirmed, takes the crown; its copy keeps the training fitness of generation 1
+    held_out.scores.update({g[2].key: 0.3, g[4].key: 0.0, g[5].key: 0.0})
+    generation(2, (4, 5))
+    assert held_out.asked[-5:] == [g[4].key, g[5].key, g[0].key, g[2].key, g[1].key]
+    assert sel.champion.key == g[2].key and sel.score == pytest.approx(0.4)
+    assert sel.generation == 2 and sel.found_in == 1
+    assert sel.champion.fitness == pytest.approx(0.7) and g[2].fitness == 0.0
+    assert sel.scored_in[g[2].key] == [1, 2] and sel.scored_in[g[3].key] == [1]
+    assert len(sel.contenders) == 3 and sel.contenders[0] is sel.champion
+
+
+def test_runs_recorded_before_contenders_resume_under_their_old_rule():
+    g = _genomes(4)
+    for genome, f in zip(g, (0.5, 0.4, 0.1, 0.0), strict=True):
+        genome.fitness = f
+    sel = ChampionSelector(seed=0, lifetimes=2, top=2)
+    sel.update(g, 0, HeldOut({g[0].key: 0.1, g[1].key: 0.2}))
+    state = dict(sel.__dict__)
+    for name in ("pool", "confirm", "contenders", "found"):
+        del state[name]  # what a checkpoint of the old selector held
+    old = ChampionSelector.__new__(ChampionSelector)
+    old.__setstate__(state)
+    assert (old.pool, old.confirm, old.found_in) == (1, 1, 0)
+    assert [c.key for c in old.contenders] == [g[1].key]
+    recorded = {k: v for k, v in dataclasses.asdict(evolve.EvolveConfig()).items()
+                if k not in ("validation_pool", "validation_confirm", "steps", "robots",
+                             "neat_config")}
+    config = evolve.EvolveConfig.from_dict(recorded, recorded=True)
+    assert (config.validation_pool, config.validation_confirm) == (1, 1)
+    assert (evolve.EvolveConfig.from_dict(recorded).validation_pool,
+            evolve.EvolveConfig().validation_confirm) == (6, 3)
 
 
 def test_without_held_out_layouts_the_best_training_score_wins():

@@ -71,17 +71,18 @@ def test_the_champion_and_its_scores_are_what_an_independent_evaluation_gives(ru
     _, extra = checkpoint.restore(checkpoint.latest(run_m3 / "checkpoints"), run.neat_config)
     selector = extra["selector"]
     scored_in = selector.scored_in[run.champion.key]
-    assert scored_in[0] <= info["generation"] and len(set(scored_in)) == len(scored_in)
+    assert info["found"] in scored_in and scored_in[0] <= info["generation"]
+    assert len(set(scored_in)) == len(scored_in) >= min(cfg.validation_confirm, len(stats))
     held_out = [s for gen in scored_in for s in selector.held_out_seeds(gen)]
     with Evaluator(cfg.task, cfg.morphology, cfg.robots, cfg.steps, 1) as ev:
         train, _ = ev.evaluate([run.champion], run.neat_config,
-                               training_seeds(cfg, info["generation"]))
+                               training_seeds(cfg, info["found"]))
         valid, _ = ev.evaluate([run.champion], run.neat_config, held_out)
-    # its training fitness in the generation it took the lead, its held-out running mean
+    # its training fitness in the generation it was found, its held-out running mean
     assert info["fitness"] == pytest.approx(train.mean())
     assert info["validation_fitness"] == pytest.approx(valid.mean())
     assert stats.champion_validation.iloc[-1] == pytest.approx(valid.mean())
-    assert len(held_out) == 20 * len(scored_in)
+    assert len(held_out) == cfg.validation_lifetimes * len(scored_in)
 
 
 def test_another_seed_gives_another_run(run_m3: Path, tmp_path: Path):
@@ -231,6 +232,8 @@ def test_morphology_5_records_the_sensor_flags(tmp_path: Path):
     (["--resume", "/tmp", "--population", "50"], "--population cannot change a run being resumed"),
     (["--race-top", "200"], "race_top (200) cannot exceed the population (150)"),
     (["--race-top", "5", "--race-lifetimes", "0"], "race_lifetimes must be at least 1"),
+    (["--validation-pool", "0"], "validation_pool must be a positive integer, got 0"),
+    (["--validation-confirm", "-1"], "validation_confirm must be a positive integer, got -1"),
 ])
 def test_bad_input_exits_2_with_one_line(args, message):
     proc = cli(*args, check=False)
