@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from evolve.config import BACKENDS, LAYOUTS, TASKS, ConfigError, EvolveConfig
+from evolve.config import BACKENDS, LAYOUTS, RANKS, TASKS, ConfigError, EvolveConfig
 
 __all__ = ["main"]
 
@@ -46,6 +46,9 @@ def _run_parser() -> argparse.ArgumentParser:
     p.add_argument("--validation-confirm", type=int, default=EvolveConfig.validation_confirm,
                    metavar="N", help="held-out sets a genome needs before it can become the "
                                      "champion")
+    p.add_argument("--validation-rank", default=EvolveConfig.validation_rank, choices=RANKS,
+                   help="the crown goes to the best running held-out mean less one standard "
+                        "error (lcb), or to the best mean")
     p.add_argument("--race-top", type=int, default=0, metavar="K",
                    help="best K genomes of each generation re-scored on --race-lifetimes more "
                         "layouts before breeding (0: off)")
@@ -99,6 +102,7 @@ def _cmd_run(argv: list[str]) -> int:
                               validation_top=args.validation_top,
                               validation_pool=args.validation_pool,
                               validation_confirm=args.validation_confirm,
+                              validation_rank=args.validation_rank,
                               race_top=args.race_top, race_lifetimes=args.race_lifetimes,
                               carry_fitness=args.carry_fitness,
                               max_weight=args.max_weight, threshold=args.threshold,
@@ -223,6 +227,7 @@ def _cmd_sweep(argv: list[str]) -> int:
     p.add_argument("--validation-top", type=int, default=None, help="default 3")
     p.add_argument("--validation-pool", type=int, default=None, help="default 6")
     p.add_argument("--validation-confirm", type=int, default=None, help="default 3")
+    p.add_argument("--validation-rank", default=None, choices=RANKS, help="default lcb")
     p.add_argument("--race-top", type=int, default=None, help="default 0 (no racing)")
     p.add_argument("--race-lifetimes", type=int, default=None, help="default 10")
     p.add_argument("--reevaluation-lifetimes", type=int, default=20)
@@ -243,6 +248,7 @@ def _cmd_sweep(argv: list[str]) -> int:
                 layouts=args.layouts, neat_config=args.neat_config,
                 validation_lifetimes=args.validation_lifetimes, validation_top=args.validation_top,
                 validation_pool=args.validation_pool, validation_confirm=args.validation_confirm,
+                validation_rank=args.validation_rank,
                 race_top=args.race_top, race_lifetimes=args.race_lifetimes)
     print(f"{out}: every cell finished; python -m evolve matrix {out}")
     return 0

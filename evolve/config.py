@@ -14,7 +14,7 @@ from hyperneat.neat_config import PRESETS as neat_presets
 from swarmenv import morphologies
 from swarmenv.envs.construction.config import PRESETS
 
-__all__ = ["BACKENDS", "LAYOUTS", "TASKS", "ConfigError", "EvolveConfig"]
+__all__ = ["BACKENDS", "LAYOUTS", "RANKS", "TASKS", "ConfigError", "EvolveConfig"]
 
 TASKS = ("level1", "level2", "level3", "watson")
 """Construction presets a run can evolve on."""
@@ -23,7 +23,10 @@ LAYOUTS = ("new", "fixed")
 
 BACKENDS = ("processes", "ray")
 
-RECORDED_BEFORE = {"validation_pool": 1, "validation_confirm": 1}
+RANKS = ("lcb", "mean")
+"""How contenders are ranked for the crown: running mean less one standard error, or the mean."""
+
+RECORDED_BEFORE = {"validation_pool": 1, "validation_confirm": 1, "validation_rank": "mean"}
 """Settings a run directory recorded before they existed ran as these: the champion was
 crowned on one held-out score (evolve.champion)."""
 """How training layouts are drawn: new every generation, or fixed for the whole run."""
@@ -61,6 +64,8 @@ class EvolveConfig:
     """Contenders (the champion among them) kept and scored again on every generation's held-out layouts."""
     validation_confirm: int = 3
     """Held-out sets (generations) a genome must be scored on before it can become the champion."""
+    validation_rank: str = "lcb"
+    """The crown goes to the best 'lcb' (running held-out mean less one standard error) or 'mean'."""
     race_top: int = 0
     """Best genomes of a generation (by their first score) re-scored on race_lifetimes more layouts
     before breeding, so the ranking that picks elites and parents is less luck; 0: no racing."""
@@ -98,6 +103,9 @@ class EvolveConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise ConfigError(f"{name} must be a positive integer, got {value!r}")
+        if self.validation_rank not in RANKS:
+            raise ConfigError(f"unknown validation_rank {self.validation_rank!r}; valid: "
+                              f"{', '.join(RANKS)}")
         if self.layouts not in LAYOUTS:
             raise ConfigError(f"unknown layouts {self.layouts!r}; valid: {', '.join(LAYOUTS)}")
         for name in ("validation_lifetimes", "validation_top", "race_top", "race_lifetimes"):

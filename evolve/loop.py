@@ -130,7 +130,8 @@ def run(config: EvolveConfig | None = None, run_dir: str | Path | None = None, *
         pop = neat.Population(neat_config, seed=config.seed)
         rows = []
         selector = ChampionSelector(config.seed, config.validation_lifetimes, config.validation_top,
-                                    config.validation_pool, config.validation_confirm)
+                                    config.validation_pool, config.validation_confirm,
+                                    config.validation_rank)
         carried = {}
     # key -> (sum of training fitness over its lifetimes, lifetimes), for carry_fitness
     with Evaluator(config.task, config.morphology, config.robots, config.steps, config.workers,

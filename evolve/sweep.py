@@ -29,7 +29,7 @@ __all__ = ["RUN_SETTINGS", "Cell", "SweepError", "SweepSpec", "cells", "load_spe
 
 RUN_SETTINGS = ("generations", "population", "lifetimes", "steps", "robots", "layouts",
                 "validation_lifetimes", "validation_top", "validation_pool", "validation_confirm",
-                "race_top", "race_lifetimes",
+                "validation_rank", "race_top", "race_lifetimes",
                 "neat_config")
 """EvolveConfig fields a sweep may set for all its cells."""
 

@@ -98,6 +98,40 @@ def test_a_challenger_must_be_confirmed_on_more_held_out_layouts_before_it_is_cr
     assert len(sel.contenders) == 3 and sel.contenders[0] is sel.champion
 
 
+class Spread(HeldOut):
+    """Held-out scores that vary from layout to layout by ±0.1 about each genome's mean."""
+
+    def __call__(self, genomes, seeds) -> np.ndarray:
+        self.asked.extend(g.key for g in genomes)
+        wobble = 0.1 * np.where(np.arange(len(seeds)) % 2, 1.0, -1.0)
+        return np.array([self.scores[g.key] + wobble for g in genomes])
+
+
+@pytest.mark.parametrize("rank", ["lcb", "mean"])
+def test_a_short_record_does_not_beat_a_long_one_by_a_standard_error(rank):
+    g = _genomes(3)
+    held_out = Spread({g[0].key: 0.2, g[1].key: 0.22, g[2].key: 0.0})
+    sel = ChampionSelector(seed=0, lifetimes=4, top=1, pool=2, confirm=1, rank=rank)
+
+    def generation(n: int, best: int) -> None:
+        for i, genome in enumerate(g):
+            genome.fitness = 1.0 if i == best else 0.0
+        sel.update(g, n, held_out)
+
+    for n in range(4):
+        generation(n, 0)  # g[0]: 16 layouts, mean 0.2
+    generation(4, 1)  # g[1]: 4 layouts, mean 0.22
+    bound = sel.bounds([g[0].key, g[1].key])
+    sd = np.sqrt((20 + 4) * 0.01 / (19 + 3))  # within-genome spread, pooled over both
+    assert bound[g[0].key] == pytest.approx(0.2 - sd / np.sqrt(20))
+    assert bound[g[1].key] == pytest.approx(0.22 - sd / 2)
+    # by the mean the newcomer takes the crown at once; by the bound it must show more
+    assert sel.champion.key == (g[0].key if rank == "lcb" else g[1].key)
+    assert sel.score == pytest.approx(sel.mean(sel.champion.key))
+    generation(5, 2)  # both are contenders, scored again: g[1] now has 8 layouts
+    assert sel.champion.key == g[1].key and sel.generation == (5 if rank == "lcb" else 4)
+
+
 def test_runs_recorded_before_contenders_resume_under_their_old_rule():
     g = _genomes(4)
     for genome, f in zip(g, (0.5, 0.4, 0.1, 0.0), strict=True):
@@ -105,19 +139,21 @@ def test_runs_recorded_before_contenders_resume_under_their_old_rule():
     sel = ChampionSelector(seed=0, lifetimes=2, top=2)
     sel.update(g, 0, HeldOut({g[0].key: 0.1, g[1].key: 0.2}))
     state = dict(sel.__dict__)
-    for name in ("pool", "confirm", "contenders", "found"):
+    for name in ("pool", "confirm", "rank", "squares", "contenders", "found"):
         del state[name]  # what a checkpoint of the old selector held
     old = ChampionSelector.__new__(ChampionSelector)
     old.__setstate__(state)
-    assert (old.pool, old.confirm, old.found_in) == (1, 1, 0)
+    assert (old.pool, old.confirm, old.rank, old.found_in) == (1, 1, "mean", 0)
     assert [c.key for c in old.contenders] == [g[1].key]
     recorded = {k: v for k, v in dataclasses.asdict(evolve.EvolveConfig()).items()
-                if k not in ("validation_pool", "validation_confirm", "steps", "robots",
-                             "neat_config")}
+                if k not in ("validation_pool", "validation_confirm", "validation_rank", "steps",
+                             "robots", "neat_config")}
     config = evolve.EvolveConfig.from_dict(recorded, recorded=True)
-    assert (config.validation_pool, config.validation_confirm) == (1, 1)
-    assert (evolve.EvolveConfig.from_dict(recorded).validation_pool,
-            evolve.EvolveConfig().validation_confirm) == (6, 3)
+    assert (config.validation_pool, config.validation_confirm, config.validation_rank) == \
+        (1, 1, "mean")
+    fresh = evolve.EvolveConfig.from_dict(recorded)
+    assert (fresh.validation_pool, fresh.validation_confirm, fresh.validation_rank) == \
+        (6, 3, "lcb")
 
 
 def test_without_held_out_layouts_the_best_training_score_wins():

@@ -242,6 +242,12 @@ def test_bad_input_exits_2_with_one_line(args, message):
     assert len(lines) == 1 and message in lines[0], proc.stderr
 
 
+def test_an_unknown_champion_rank_exits_2_naming_the_valid_ones():
+    proc = cli("--validation-rank", "max", check=False)
+    assert proc.returncode == 2
+    assert "invalid choice: 'max' (choose from 'lcb', 'mean')" in proc.stderr.splitlines()[-1]
+
+
 def test_a_bad_neat_config_exits_2(tmp_path: Path):
     from hyperneat.neat_config import default_path
 
