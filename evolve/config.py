@@ -20,8 +20,10 @@ TASKS = ("level1", "level2", "level3", "watson")
 """Construction presets a run can evolve on."""
 
 LAYOUTS = ("new", "fixed")
+"""How training layouts are drawn: new every generation, or fixed for the whole run."""
 
 BACKENDS = ("processes", "ray")
+"""Where a run's evaluations run: local worker processes or a Ray cluster."""
 
 RANKS = ("lcb", "mean")
 """How contenders are ranked for the crown: running mean less one standard error, or the mean."""
@@ -29,7 +31,6 @@ RANKS = ("lcb", "mean")
 RECORDED_BEFORE = {"validation_pool": 1, "validation_confirm": 1, "validation_rank": "mean"}
 """Settings a run directory recorded before they existed ran as these: the champion was
 crowned on one held-out score (evolve.champion)."""
-"""How training layouts are drawn: new every generation, or fixed for the whole run."""
 
 
 class ConfigError(ValueError):
