@@ -29,7 +29,6 @@ from collections.abc import Callable, Sequence
 import neat
 import numpy as np
 
-from evolve.config import RANKS
 from evolve.evaluation import generation_seeds
 
 __all__ = ["VALIDATION_STREAM", "ChampionSelector"]
@@ -52,8 +51,7 @@ class ChampionSelector:
 
     def __init__(self, seed: int, lifetimes: int, top: int, pool: int = 1,
                  confirm: int = 1, rank: str = "mean") -> None:
-        if rank not in RANKS:
-            raise ValueError(f"unknown rank {rank!r}; valid: {', '.join(RANKS)}")
+        # rank: one of evolve.config.RANKS (EvolveConfig checks it)
         self.seed = seed
         self.lifetimes = lifetimes
         self.top = top
@@ -128,9 +126,10 @@ class ChampionSelector:
             return float(best.fitness)
         chosen = ranked[:self.top]
         kept = {g.key: g for g in self.contenders}
+        keys = {g.key for g in chosen}
         # a copy keeps the training fitness the genome had when it entered the pool
         pool = [kept[g.key] if g.key in kept else copy.deepcopy(g) for g in chosen]
-        pool += [g for g in self.contenders if g.key not in {c.key for c in chosen}]
+        pool += [g for g in self.contenders if g.key not in keys]
         for g in pool:
             self.found.setdefault(g.key, generation)
         fit = evaluate(pool, self.held_out_seeds(generation))

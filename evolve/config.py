@@ -100,7 +100,8 @@ class EvolveConfig:
             morphologies.get(self.morphology)
         except (ValueError, TypeError) as exc:
             raise ConfigError(str(exc)) from exc
-        for name in ("generations", "population", "lifetimes", "steps", "robots"):
+        for name in ("generations", "population", "lifetimes", "steps", "robots",
+                     "validation_pool", "validation_confirm"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise ConfigError(f"{name} must be a positive integer, got {value!r}")
@@ -113,10 +114,6 @@ class EvolveConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 raise ConfigError(f"{name} must be an integer >= 0, got {value!r}")
-        for name in ("validation_pool", "validation_confirm"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise ConfigError(f"{name} must be a positive integer, got {value!r}")
         for name in ("threshold", "max_weight"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
