@@ -2,9 +2,10 @@
 
 Usage: python experiments/terrain/scalability.py [--robots 100,200,...,1000] [--runs 100] [--time 1500]
        [--quick] [--workers W] [--out DIR]
-The interpreter steps about 15k robots a second, so the paper's budget is days of CPU: pick
-``--robots`` and ``--runs`` to fit. Writes runs.csv, summary.csv, summary.json (with the least-squares
-line of objects pushed on n) and scalability.png (docs/self-assembly.md).
+The env step is the cost at large n (benchmarks/terrain_throughput.py), and the paper's budget
+is days of CPU: pick ``--robots`` and ``--runs`` to fit. Writes runs.csv, summary.csv,
+summary.json (with the least-squares line of objects pushed on n) and scalability.png
+(docs/self-assembly.md).
 """
 
 from __future__ import annotations

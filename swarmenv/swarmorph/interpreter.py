@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from swarmenv.envs.assembly.config import SBotSwarmConfig
 from swarmenv.envs.terrain.config import TerrainEnvConfig
+from swarmenv.swarmorph import fast
 from swarmenv.swarmorph.errors import SymbolError
-from swarmenv.swarmorph.on_terrain import OnTerrain, TerrainBehaviour, Walk
+from swarmenv.swarmorph.on_terrain import OnTerrain, TerrainBehaviour
 from swarmenv.swarmorph.program import SLOTS, Command, Condition, If, Jump, Label, Program
+from swarmenv.swarmorph.state import OP, RobotStore, RobotView
 from swarmenv.swarmorph.symbols import decode, encode
 
 __all__ = ["ScriptController", "compile_program"]
@@ -72,31 +73,6 @@ def frame(program: Program) -> list[int]:
     return [len(symbols) // 32, len(symbols) % 32, *symbols]
 
 
-@dataclass
-class _Robot:
-    """One robot's interpreter state."""
-
-    program: Program
-    code: list[tuple]
-    pc: int = 0
-    fresh: bool = True  # the current instruction has not run yet
-    timer: float = 0.0
-    count: int = 0
-    queue: list[int] = field(default_factory=list)  # symbols of the message being sent
-    inbox: list[int] = field(default_factory=list)  # symbols from the robot I grip, this connection
-    notes: int = 0  # notifications from robots gripping me, not yet taken
-    rule_id: int | None = None
-    received: Program | None = None
-    flags: set[str] = field(default_factory=set)
-    leds: np.ndarray = field(default_factory=lambda: np.full(8, BLUE, dtype=np.int8))
-    gripper: bool = False
-    turn: float = 0.0  # random walk: time left turning (signed: direction)
-    unseen: float = 1e9  # seconds since a slot was last in view
-    leg: float = 0.0  # random walk: time left on this straight leg
-    ts: Walk = field(default_factory=Walk)  # the current behaviour's state on the terrain
-    shy: float = 0.0  # terrain: seconds left ignoring objects (it left a shovel that did not grow)
-
-
 class ScriptController:
     """Runs SWARMORPH scripts on the ``assembly`` env, ``act(obs[B, R, O]) -> actions[B, R, 13]``,
     or on a terrain env (its config is a ``TerrainEnvConfig``), ``actions[B, R, 14]``.
@@ -124,8 +100,10 @@ class ScriptController:
 
     def __init__(self, config: SBotSwarmConfig, scripts: Program | Sequence[Program], seed: int = 0,
                  retreat: float = 5.0, wait: float = 15.0,
-                 behaviour: TerrainBehaviour | None = None) -> None:
+                 behaviour: TerrainBehaviour | None = None, compiled: bool = True) -> None:
         self.config, self.seed, self.default_retreat, self.wait = config, seed, retreat, wait
+        self.compiled = compiled
+        """On the terrain, run free robots' walks with :mod:`swarmenv.swarmorph.fast` (the same bits)."""
         n = config.n_robots
         self.scripts = [scripts] * n if isinstance(scripts, Program) else list(scripts)
         if len(self.scripts) != n:
@@ -136,12 +114,21 @@ class ScriptController:
         self.terrain = (OnTerrain(self, behaviour or TerrainBehaviour())
                         if isinstance(config, TerrainEnvConfig) else None)
         self.action_size = 14 if self.terrain is not None else 13
-        self.robots: list[list[_Robot]] | None = None
+        if self.terrain is not None:
+            self._kernel = fast.params(config.dt, config.bot, self.terrain.p, self.terrain.obj)
+        self.robots: list[list[RobotView]] | None = None
 
     def reset(self, n_worlds: int) -> None:
         """Every robot starts its script anew."""
         self.rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(self.seed).spawn(n_worlds)]
-        self.robots = [[_Robot(p, compile_program(p)) for p in self.scripts] for _ in range(n_worlds)]
+        self.store = RobotStore(n_worlds, self.config.n_robots, BLUE)
+        codes = [compile_program(p) for p in self.scripts]
+        self.robots = [[RobotView(self.store, b, i, p, list(c))
+                        for i, (p, c) in enumerate(zip(self.scripts, codes, strict=True))]
+                       for b in range(n_worlds)]
+        for world in self.robots:
+            for robot in world:
+                robot._n[OP] = self._op(robot)
         self.bad_frames = np.zeros(n_worlds, dtype=np.int64)
 
     def infos(self) -> dict[str, np.ndarray]:
@@ -159,13 +146,40 @@ class ScriptController:
                              f"{self.config.obs_size}")
         out = np.zeros((*obs.shape[:2], self.action_size))
         out[..., 11:13] = -1.0
-        for b, world in enumerate(self.robots):
-            for i, robot in enumerate(world):
-                out[b, i] = self._step(robot, obs[b, i], self.rngs[b], b)
+        if self.terrain is not None and self.compiled:
+            todo = zip(*np.nonzero(~self._compiled_steps(obs, out)), strict=True)
+        else:
+            todo = ((b, i) for b in range(obs.shape[0]) for i in range(obs.shape[1]))
+        store = self.store
+        for b, i in todo:
+            robot = self.robots[b][i]
+            out[b, i] = self._step(robot, obs[b, i], self.rngs[b], b)
+            store.inbox[b, i] = len(robot.inbox)
+            robot._n[OP] = self._op(robot)
         return out
 
+    def _compiled_steps(self, obs: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Free robots' walks by the kernel; which robots ``[B, R]`` it stepped."""
+        obs = np.ascontiguousarray(obs, dtype=np.float64)
+        cam = obs[..., self._cam].reshape(*obs.shape[:2], -1, 4)
+        x, y = cam[..., 1] * np.cos(cam[..., 2]), cam[..., 1] * np.sin(cam[..., 2])
+        handled = np.zeros(obs.shape[:2], dtype=bool)
+        s = self.store
+        fast.free_walks(obs, s.floats, s.ints, s.leds, s.ground, s.inbox, x, np.arctan2(y, x),
+                        self._cam.start, self.config.camera_seen, self._grip, self._kernel, out,
+                        handled)
+        return handled
+
+    @staticmethod
+    def _op(robot: RobotView) -> int:
+        """What the kernel makes of the instruction at the robot's program counter."""
+        if robot.pc >= len(robot.code) or robot.code[robot.pc][0] != "do":
+            return fast.OP_OTHER
+        name = robot.code[robot.pc][1].name
+        return {"Phototaxis": fast.OP_PHOTOTAXIS, "RandomWalk": fast.OP_RANDOM_WALK}.get(name, fast.OP_OTHER)
+
     # ------------------------------------------------------------ the program
-    def _step(self, robot: _Robot, o: np.ndarray, rng: np.random.Generator, world: int) -> np.ndarray:
+    def _step(self, robot: RobotView, o: np.ndarray, rng: np.random.Generator, world: int) -> np.ndarray:
         action = np.zeros(self.action_size)
         action[11:13] = -1.0
         if o[self._grip + 1] <= 0:
@@ -203,12 +217,12 @@ class ScriptController:
         action[3:11] = robot.leds
         return action
 
-    def _goto(self, robot: _Robot, pc: int) -> None:
+    def _goto(self, robot: RobotView, pc: int) -> None:
         robot.pc, robot.fresh, robot.timer, robot.count = pc, True, 0.0, 0
         if self.terrain is not None:
-            robot.ts = Walk()
+            robot.reset_walk()
 
-    def _holds(self, robot: _Robot, cond: Condition, o: np.ndarray) -> bool:
+    def _holds(self, robot: RobotView, cond: Condition, o: np.ndarray) -> bool:
         if cond.name == "receivedruleid":
             value = robot.rule_id == cond.value
         elif self.terrain is not None and cond.name != "conn-slot-detected":
@@ -221,7 +235,7 @@ class ScriptController:
             value = cond.name in robot.flags
         return value != cond.negated
 
-    def _do(self, robot: _Robot, cmd: Command, o: np.ndarray, rng, action: np.ndarray,
+    def _do(self, robot: RobotView, cmd: Command, o: np.ndarray, rng, action: np.ndarray,
             world: int) -> bool | None:
         """Run one step of ``cmd``: None while it goes on, True when it finished using this
         step's action, False when it finished taking no time."""
@@ -337,7 +351,7 @@ class ScriptController:
         half = turn * bot.wheel_base / 2
         action[0:2] = np.clip([(speed - half) / bot.max_speed, (speed + half) / bot.max_speed], -1, 1)
 
-    def _wander(self, robot: _Robot, o: np.ndarray, rng, action: np.ndarray, phototaxis: bool) -> None:
+    def _wander(self, robot: RobotView, o: np.ndarray, rng, action: np.ndarray, phototaxis: bool) -> None:
         """Straight legs of random length and direction, turning away from obstacles."""
         cfg = self.config
         if self.terrain is not None and self.terrain.steer_clear(robot, o, action):
@@ -378,7 +392,7 @@ class ScriptController:
         near = (cam[:, 0] > 0) & (cam[:, 1] < self.config.bot.radius + 0.05)
         return bool((near & (np.abs(cam[:, 2]) < math.pi / 2)).any())
 
-    def _approach(self, robot: _Robot, o: np.ndarray, rng, action: np.ndarray) -> None:
+    def _approach(self, robot: RobotView, o: np.ndarray, rng, action: np.ndarray) -> None:
         """Go round to the front of the closest open slot and drive into it head-on, the
         gripper closed; wander while no slot is in view."""
         seen = self._green(o)

@@ -26,13 +26,14 @@ notification from a robot gripping it, or a rule id from the robot it grips.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from swarmenv.sim.ground import FLOOR, HOLE, LEFT_BAR, PIPE, REFLECTIVE, RIGHT_BAR
+from swarmenv.swarmorph.state import WalkView
 
-__all__ = ["OnTerrain", "TerrainBehaviour", "Walk"]
+__all__ = ["OnTerrain", "TerrainBehaviour"]
 
 RED, GREEN, BLUE = 1, 2, 3
 FRONT, BACK, LEFT, RIGHT = range(4)
@@ -115,31 +116,6 @@ class TerrainBehaviour:
                 raise ValueError(f"TerrainBehaviour.{f.name} must be a non-negative number, got {value!r}")
 
 
-@dataclass
-class Walk:
-    """One robot's state in its current ``Phototaxis()``, ``RandomWalk()`` or ``Retreat`` on the terrain."""
-
-    mode: str = "go"  # go, edge (bridge search), object (placing itself), wait (yield), entity
-    phase: str = ""
-    side: float = 1.0  # along a hole's edge: +1 toward the left of the light
-    dist: float = 0.0  # odometry of the current phase (m)
-    goal: float = 0.0
-    code: int = 0  # the bar code found
-    seen: float = 0.0  # object: seen again (0/1); bar code: where it was first read
-    flag: str = ""  # the condition a wait ends with
-    waited: float = 0.0  # s waited at a task
-    paused: float = 0.0  # s stopped for a structure in view
-    calm: float = 0.0  # s left disregarding structures in view
-    ignore: float = 0.0  # s left ignoring objects
-    time: float = 0.0
-    turn: float = 0.0  # random walk: the way it turns (±1) away from reflective floor, 0 if not
-    over_hole: bool = False  # a sensor has read a hole or a pipe during this behaviour
-    set_off: bool = False
-    armed: bool = False  # along a hole's edge: the sensor has read reflective floor since the last turn
-    floor: np.ndarray = field(default_factory=lambda: np.zeros(4, dtype=bool))  # sensor read floor
-    band: np.ndarray = field(default_factory=lambda: np.zeros(4, dtype=bool))  # ... then reflective
-
-
 def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
@@ -181,7 +157,7 @@ class OnTerrain:
         k = int(np.argmin(d))
         return int(lit[k, 3]) if d[k] <= self.p.parent_reach else 0
 
-    def must_yield(self, o: np.ndarray, w: Walk) -> bool:
+    def must_yield(self, o: np.ndarray, w: WalkView) -> bool:
         """A free robot's reason to wait at a task: a free robot close at its right, or a
         structure growing close ahead."""
         lit = self.leds(o)
@@ -190,7 +166,7 @@ class OnTerrain:
             (bearing <= -math.pi / 4) & (bearing >= -3 * math.pi / 4)
         return bool(right.any()) or self._red_ahead(lit, w)
 
-    def _red_ahead(self, lit: np.ndarray, w: Walk) -> bool:
+    def _red_ahead(self, lit: np.ndarray, w: WalkView) -> bool:
         if w.calm > 0:
             return False
         red = (lit[:, 3] == RED) & (lit[:, 2] <= self.p.yield_range) & (lit[:, 0] > 0)
@@ -243,7 +219,7 @@ class OnTerrain:
 
     # ------------------------------------------------------------ behaviours
     def phototaxis(self, robot, o: np.ndarray, rng, action: np.ndarray) -> bool | None:
-        w: Walk = robot.ts
+        w: WalkView = robot.ts
         g = self.ground(o)
         connected = o[self.grip] > 0 or o[self.grip + 1] > 0
         # an entity is over a hole with any sensor above one; a free robot meets one ahead
@@ -255,10 +231,10 @@ class OnTerrain:
         return self._free(robot, w, o, g, rng, action, walk=False)
 
     def random_walk(self, robot, o: np.ndarray, rng, action: np.ndarray) -> bool | None:
-        w: Walk = robot.ts
+        w: WalkView = robot.ts
         return self._free(robot, w, o, self.ground(o), rng, action, walk=True)
 
-    def _entity(self, robot, w: Walk, o, g, action, connected: bool) -> bool | None:
+    def _entity(self, robot, w: WalkView, o, g, action, connected: bool) -> bool | None:
         w.mode = "entity"
         self._still(action)
         if robot.notes > 0:  # a robot gripping me says the task is done
@@ -285,7 +261,7 @@ class OnTerrain:
         self._glide(action, self.bot.cruise_speed, self.light(o))
         return None
 
-    def _band_end(self, w: Walk, g: np.ndarray, way: float = 0.0, moving: bool = True) -> bool:
+    def _band_end(self, w: WalkView, g: np.ndarray, way: float = 0.0, moving: bool = True) -> bool:
         """True once the sensor leading in the direction of motion (bearing ``way``) has come from
         floor onto reflective floor and now leaves it onto floor, the opposite sensor still on
         it, while the robot moves that way (``moving``; not while it turns on the spot)."""
@@ -296,7 +272,7 @@ class OnTerrain:
         w.floor |= g == FLOOR
         return done
 
-    def _free(self, robot, w: Walk, o, g, rng, action, walk: bool) -> bool | None:
+    def _free(self, robot, w: WalkView, o, g, rng, action, walk: bool) -> bool | None:
         robot.leds[:] = BLUE
         self._still(action)
         band = not walk and self._band_end(w, g, 0.0, abs(self.light(o)) < math.pi / 4) and not w.over_hole
@@ -352,7 +328,7 @@ class OnTerrain:
         self.ctl._wander(robot, o, rng, action, phototaxis=not walk)
         return None
 
-    def _paused(self, o, w: Walk) -> bool:
+    def _paused(self, o, w: WalkView) -> bool:
         """Stop while a structure grows close ahead (at most ``yield_time``)."""
         if not self._red_ahead(self.leds(o), w):
             w.paused = 0.0
@@ -363,7 +339,7 @@ class OnTerrain:
             return False
         return True
 
-    def _task(self, robot, w: Walk, flag: str, o, action, wait: bool = True) -> bool | None:
+    def _task(self, robot, w: WalkView, flag: str, o, action, wait: bool = True) -> bool | None:
         """End with ``flag``, unless this robot should let another one start the task first."""
         if wait and self.must_yield(o, w):
             w.mode, w.flag, w.waited = "wait", flag, 0.0
@@ -371,7 +347,7 @@ class OnTerrain:
         robot.flags.add(flag)
         return False
 
-    def _wait(self, robot, w: Walk, o) -> bool | None:
+    def _wait(self, robot, w: WalkView, o) -> bool | None:
         w.waited += self.dt
         if w.waited > self.p.yield_time:
             w.calm = self.p.yield_time
@@ -381,13 +357,13 @@ class OnTerrain:
         return None
 
     # -------------------------------------------------- the bridge: find a bar code
-    def _start_edge(self, w: Walk, o, clear: bool, action, g) -> bool | None:
+    def _start_edge(self, w: WalkView, o, clear: bool, action, g) -> bool | None:
         b = self.light(o)
         w.mode, w.phase, w.side = "edge", "turn", 1.0 if b >= 0 else -1.0
         w.goal, w.armed = (1.0 if clear else 0.0), False  # 1: first get off the bar code it ran into
         return None
 
-    def _edge(self, robot, w: Walk, o, g, action) -> bool | None:
+    def _edge(self, robot, w: WalkView, o, g, action) -> bool | None:
         p = self.p
         b = self.light(o)
         target = -w.side * math.pi / 2  # the light's bearing while going along the edge
@@ -443,7 +419,7 @@ class OnTerrain:
             return self._task(robot, w, CUE_OF[w.code], o, action)
         return None
 
-    def _measured(self, w: Walk) -> None:
+    def _measured(self, w: WalkView) -> None:
         """Past the bar code, read from ``w.seen`` to ``w.goal`` along the edge, the robot now at
         ``w.dist``: back up to the code's middle, shifted toward the other pipe (the left pipe
         lies at the right one's left, as seen facing the light)."""
@@ -453,7 +429,7 @@ class OnTerrain:
         return None
 
     # -------------------------------------------------- objects: stand behind, face the light
-    def _object(self, robot, w: Walk, o, action) -> bool | None:
+    def _object(self, robot, w: WalkView, o, action) -> bool | None:
         p = self.p
         ahead = o[self.obj] > 0
         step = p.scan_speed * self.dt
@@ -497,7 +473,7 @@ class OnTerrain:
         lit = self.leds(o)
         return bool(((lit[:, 3] == BLUE) & (lit[:, 2] <= self.p.helper_range)).any())
 
-    def _give_up(self, w: Walk) -> None:
+    def _give_up(self, w: WalkView) -> None:
         w.mode, w.phase, w.ignore = "go", "", self.p.object_ignore
         return None
 
@@ -509,7 +485,7 @@ class OnTerrain:
         conditions read the sensors only), ignores objects for ``lapse_ignore`` and backs away
         from the light ``lapse_distance``, dragging the robots gripping it; then the statement
         ends. None while it waits."""
-        w: Walk = robot.ts
+        w: WalkView = robot.ts
         if w.goal == 0.0:
             w.goal = self.p.slot_patience * float(rng.uniform(0.5, 1.5))
         w.time += self.dt
@@ -540,7 +516,7 @@ class OnTerrain:
         ``Retreat()``: move away from the light until no sensor reads reflective floor (at once
         if none does), waiting while the way is blocked, for at most ``retreat_limit``. Neither
         goes over a hole."""
-        w: Walk = robot.ts
+        w: WalkView = robot.ts
         robot.gripper = False
         w.time += self.dt
         self._still(action)

@@ -1,0 +1,365 @@
+"""The commonest interpreter steps compiled: a free robot's walk on the terrain, for all robots at once.
+
+On the terrain, nearly every robot-step is a free robot (it grips none, none grips it) in
+the middle of ``Phototaxis()``: heading for the light, or searching a hole's edge for a bar
+code. :func:`free_walks` runs those steps for all robots at once, with the arithmetic of
+:mod:`swarmenv.swarmorph.on_terrain` (``_free``, ``_edge``, ``_wander``, ...) written again
+as a numba kernel, operation for operation, so the bits are the same. A robot whose step
+would do anything else (end its behaviour, set a flag, meet an object, draw a random number,
+be connected, hold symbols) is left untouched and marked for the Python interpreter, which
+then runs its whole step. ``tests/test_swarmorph_fast.py`` checks that runs with and without
+the kernel emit the same actions, bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from swarmenv.sim.ground import FLOOR, HOLE, LEFT_BAR, PIPE, REFLECTIVE, RIGHT_BAR
+from swarmenv.swarmorph import state as S
+
+__all__ = ["OP_OTHER", "OP_PHOTOTAXIS", "OP_RANDOM_WALK", "free_walks", "params"]
+
+OP_OTHER, OP_PHOTOTAXIS, OP_RANDOM_WALK = 0, 1, 2
+"""What the instruction at a robot's program counter is, for the kernel."""
+
+RED, GREEN, BLUE = 1, 2, 3
+FRONT, BACK, LEFT, RIGHT = range(4)
+GO, EDGE, OBJECT, WAIT, ENTITY, HOLE_MODE = (S.MODES.index(m) for m in
+                                             ("go", "edge", "object", "wait", "entity", "hole"))
+P_NONE, P_TURN, P_SEEK, P_MEASURE, P_BACK, P_FACE = (S.PHASES.index(p) for p in
+                                                    ("", "turn", "seek", "measure", "back", "face"))
+HOLE_FLAG = S.WAIT_FLAGS.index("hole-detected")
+CUE_FLAG = (S.WAIT_FLAGS.index("left-bridge-cue-detected"),
+            S.WAIT_FLAGS.index("right-bridge-cue-detected"))
+
+# the numbers the kernel needs, in one float array
+(K_DT, K_MAX_SPEED, K_WHEEL_BASE, K_CRUISE, K_EDGE_SPEED, K_EDGE_TILT, K_BAR_EXIT, K_SENSOR_REACH,
+ K_PAIR_SHIFT, K_FACE_TOL, K_TURN_RATE, K_BESIDE, K_YIELD_RANGE, K_YIELD_TIME, K_BLOCKED,
+ K_OBJECT_AT) = range(16)
+
+
+def params(dt: float, bot, behaviour, object_at: int) -> np.ndarray:
+    """The kernel's numbers: the env's step, the s-bot's tracks, the terrain behaviour's fields,
+    where the object sensor is in an observation."""
+    p = behaviour
+    return np.array([dt, bot.max_speed, bot.wheel_base, bot.cruise_speed, p.edge_speed, p.edge_tilt,
+                     p.bar_exit, p.sensor_reach, p.pair_shift, p.face_tolerance, p.turn_rate,
+                     p.beside_range, p.yield_range, p.yield_time, p.blocked, object_at])
+
+
+@numba.njit(cache=True, inline="always")
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+@numba.njit(cache=True, inline="always")
+def _clip(x: float, lo: float, hi: float) -> float:
+    return min(max(x, lo), hi)
+
+
+@numba.njit(cache=True, inline="always")
+def _is_drop(code: int) -> bool:
+    return code == HOLE or code == PIPE
+
+
+@numba.njit(cache=True, inline="always")
+def _is_bar(code: int) -> bool:
+    return code == LEFT_BAR or code == RIGHT_BAR
+
+
+@numba.njit(cache=True, inline="always")
+def _is_shiny(code: int) -> bool:
+    return code == REFLECTIVE or code == LEFT_BAR or code == RIGHT_BAR
+
+
+@numba.njit(cache=True, inline="always")
+def _wheels(act, speed: float, turn: float, k) -> None:
+    half = turn * k[K_WHEEL_BASE] / 2
+    act[0] = _clip((speed - half) / k[K_MAX_SPEED], -1.0, 1.0)
+    act[1] = _clip((speed + half) / k[K_MAX_SPEED], -1.0, 1.0)
+
+
+@numba.njit(cache=True, inline="always")
+def _still(act) -> None:
+    act[0] = 0.0
+    act[1] = 0.0
+    act[13] = 0.0
+
+
+@numba.njit(cache=True, inline="always")
+def _turn_to(act, error: float, k) -> bool:
+    _still(act)
+    if abs(error) < k[K_FACE_TOL]:
+        return True
+    _wheels(act, 0.0, _clip(3.0 * error, -k[K_TURN_RATE], k[K_TURN_RATE]), k)
+    return False
+
+
+@numba.njit(cache=True)
+def _red_ahead(cam, lx, f, k) -> bool:
+    if f[S.W_CALM] > 0:
+        return False
+    for j in range(cam.shape[0]):
+        if cam[j, 0] > 0 and cam[j, 3] == RED and cam[j, 1] <= k[K_YIELD_RANGE] and lx[j] > 0:
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def _must_yield(cam, lx, lb, f, k) -> bool:
+    for j in range(cam.shape[0]):
+        if (cam[j, 0] > 0 and cam[j, 3] == BLUE and cam[j, 1] <= k[K_BESIDE]
+                and lb[j] <= -math.pi / 4 and lb[j] >= -3 * math.pi / 4):
+            return True
+    return _red_ahead(cam, lx, f, k)
+
+
+@numba.njit(cache=True)
+def _paused(cam, lx, f, k) -> bool:
+    if not _red_ahead(cam, lx, f, k):
+        f[S.W_PAUSED] = 0.0
+        return False
+    f[S.W_PAUSED] += k[K_DT]
+    if f[S.W_PAUSED] > k[K_YIELD_TIME]:
+        f[S.W_CALM], f[S.W_PAUSED] = k[K_YIELD_TIME], 0.0
+        return False
+    return True
+
+
+@numba.njit(cache=True)
+def _task(flag: int, cam, lx, lb, f, n, k) -> bool:
+    """True (handled) when it must wait at the task first; False: it ends (Python's part)."""
+    if _must_yield(cam, lx, lb, f, k):
+        n[S.W_MODE], n[S.W_FLAG], f[S.W_WAITED] = WAIT, flag, 0.0
+        return True
+    return False
+
+
+@numba.njit(cache=True)
+def _edge(o, g, light: float, cam, lx, lb, f, n, act, k) -> bool:
+    """``OnTerrain._edge``; False where it ends the behaviour."""
+    side = f[S.W_SIDE]
+    target = -side * math.pi / 2
+    hole_side = RIGHT if side > 0 else LEFT
+    phase = n[S.W_PHASE]
+    if (phase == P_TURN or phase == P_SEEK or phase == P_MEASURE) and _paused(cam, lx, f, k):
+        return True
+    if phase == P_TURN:
+        if _turn_to(act, _wrap(light - target), k):
+            n[S.W_PHASE] = P_SEEK
+        return True
+    if phase == P_SEEK or phase == P_MEASURE:
+        code = g[hole_side]
+        if max(o[6], o[7], o[13]) > k[K_BLOCKED]:
+            f[S.W_SIDE] = -side
+            n[S.W_PHASE] = P_TURN
+            f[S.W_GOAL] = 1.0 if _is_bar(code) else 0.0
+            n[S.W_ARMED] = 0
+            return True
+        tilt = side * _wrap(light - target)
+        lag = -k[K_SENSOR_REACH] * math.sin(tilt)
+        if phase == P_SEEK:
+            if code == REFLECTIVE or code == FLOOR:
+                if f[S.W_GOAL] > 0:
+                    f[S.W_GOAL], f[S.W_SIDE], n[S.W_PHASE] = 0.0, -side, P_TURN
+                    return True
+                n[S.W_ARMED] = 1
+            elif _is_bar(code) and not n[S.W_ARMED]:
+                f[S.W_GOAL] = 1.0
+            elif _is_bar(code):
+                n[S.W_CODE], f[S.W_DIST], n[S.W_PHASE] = code, 0.0, P_MEASURE
+                f[S.W_SEEN] = lag
+                f[S.W_GOAL] = lag
+        else:
+            f[S.W_DIST] += k[K_EDGE_SPEED] * math.cos(tilt) * k[K_DT]
+            if code == n[S.W_CODE]:
+                f[S.W_GOAL] = f[S.W_DIST] + lag
+            elif (code == REFLECTIVE or code == FLOOR) and f[S.W_DIST] - f[S.W_GOAL] > k[K_BAR_EXIT]:
+                toward = 1.0 if n[S.W_CODE] == RIGHT_BAR else -1.0
+                f[S.W_GOAL] = (f[S.W_DIST] - (f[S.W_SEEN] + f[S.W_GOAL]) / 2
+                               - side * toward * k[K_PAIR_SHIFT])
+                f[S.W_DIST], n[S.W_PHASE] = 0.0, P_BACK
+                return True
+        near = _is_drop(g[hole_side]) or _is_drop(g[FRONT])
+        aim = target + (-side if near else side) * k[K_EDGE_TILT]
+        speed = 0.0 if _is_drop(g[FRONT]) else k[K_EDGE_SPEED]
+        _wheels(act, speed, _clip(3.0 * _wrap(light - aim), -k[K_TURN_RATE], k[K_TURN_RATE]), k)
+        return True
+    if phase == P_BACK:
+        f[S.W_DIST] += k[K_EDGE_SPEED] * k[K_DT]
+        if f[S.W_DIST] >= abs(f[S.W_GOAL]):
+            n[S.W_PHASE] = P_FACE
+            return True
+        _wheels(act, -math.copysign(k[K_EDGE_SPEED], f[S.W_GOAL]),
+                _clip(3.0 * _wrap(light - target), -k[K_TURN_RATE], k[K_TURN_RATE]), k)
+        return True
+    if phase == P_FACE:
+        if _turn_to(act, light, k):
+            code = n[S.W_CODE]
+            if not _is_bar(code):
+                return False
+            return _task(CUE_FLAG[0] if code == LEFT_BAR else CUE_FLAG[1], cam, lx, lb, f, n, k)
+        return True
+    return False
+
+
+@numba.njit(cache=True)
+def _free(o, g, walk: bool, cam, lx, lb, f, n, leds, ground, act, k) -> bool:
+    """``OnTerrain._free`` up to what only Python does; False where it hands over."""
+    for s in range(8):
+        leds[s] = BLUE
+    _still(act)
+    light = math.atan2(o[5], o[4])
+    band = False
+    if not walk:  # OnTerrain._band_end, at bearing 0: the front sensor leads, the back trails
+        moving = abs(light) < math.pi / 4
+        band = moving and ground[4 + FRONT] and g[FRONT] == FLOOR and g[BACK] == REFLECTIVE
+        for s in range(4):
+            ground[4 + s] = ground[4 + s] or (ground[s] and g[s] == REFLECTIVE)
+        for s in range(4):
+            ground[s] = ground[s] or g[s] == FLOOR
+        band = band and not n[S.W_OVER_HOLE]
+    for j in range(cam.shape[0]):
+        if cam[j, 0] > 0 and cam[j, 3] == GREEN:
+            return False  # conn-slot-detected: the behaviour ends
+    dt = k[K_DT]
+    f[S.W_IGNORE] = max(0.0, f[S.W_IGNORE] - dt)
+    f[S.W_CALM] = max(0.0, f[S.W_CALM] - dt)
+    f[S.SHY] = max(0.0, f[S.SHY] - dt)
+    mode = n[S.W_MODE]
+    if mode == WAIT:
+        f[S.W_WAITED] += dt
+        if f[S.W_WAITED] > k[K_YIELD_TIME]:
+            return False
+        return _must_yield(cam, lx, lb, f, k)
+    if mode == HOLE_MODE:
+        if _turn_to(act, light, k):
+            return _task(HOLE_FLAG, cam, lx, lb, f, n, k)
+        return True
+    if mode == OBJECT:
+        return False
+    if mode == EDGE:
+        return _edge(o, g, light, cam, lx, lb, f, n, act, k)
+    if _paused(cam, lx, f, k):
+        return True
+    return _go(o, g, walk, light, band, f, n, act, k)
+
+
+@numba.njit(cache=True)
+def _go(o, g, walk: bool, light: float, band: bool, f, n, act, k) -> bool:
+    """``_free`` in mode go, past the pause: objects, bar codes, holes, then wandering."""
+    obj_at = int(k[K_OBJECT_AT])
+    shiny = _is_shiny(g[0]) or _is_shiny(g[1]) or _is_shiny(g[2]) or _is_shiny(g[3])
+    if o[obj_at] > 0 and not shiny and f[S.W_IGNORE] <= 0 and f[S.SHY] <= 0:
+        return False  # an object ahead: placing itself behind it is Python's
+    if _is_bar(g[0]) or _is_bar(g[1]) or _is_bar(g[2]) or _is_bar(g[3]):
+        if walk:
+            return False
+        n[S.W_MODE], n[S.W_PHASE] = EDGE, P_TURN  # OnTerrain._start_edge, clear of the code
+        f[S.W_SIDE] = 1.0 if light >= 0 else -1.0
+        f[S.W_GOAL], n[S.W_ARMED] = 1.0, 0
+        return True
+    if _is_drop(g[FRONT]):
+        if walk:
+            return False
+        if shiny:  # the bridged hole
+            n[S.W_MODE], n[S.W_PHASE] = EDGE, P_TURN
+            f[S.W_SIDE] = 1.0 if light >= 0 else -1.0
+            f[S.W_GOAL], n[S.W_ARMED] = 0.0, 0
+            return True
+        n[S.W_MODE] = HOLE_MODE
+        return True
+    if walk and shiny:
+        return False
+    f[S.W_TURN] = 0.0
+    if band:
+        return False
+    # ScriptController._wander, and OnTerrain.steer_clear first
+    if _is_drop(g[FRONT]) or _is_drop(g[LEFT]) or _is_drop(g[RIGHT]):
+        f[S.LEG] = 0.0
+        _still(act)
+        _wheels(act, 0.0, -2.0 if _is_drop(g[LEFT]) else 2.0, k)
+        return True
+    ahead = max(o[6], o[7], o[13])
+    if ahead > 0.2:
+        side = 1.0 if o[13] + o[12] >= o[7] + o[8] else -1.0
+        _wheels(act, 0.0, 2.0 * side, k)
+        f[S.LEG] = 0.0
+        return True
+    if not walk:
+        bearing = math.atan2(o[5], o[4])
+        _wheels(act, k[K_CRUISE], _clip(2.0 * bearing, -2.0, 2.0), k)
+        return True
+    dt = k[K_DT]
+    if f[S.TURN] != 0.0:
+        step = math.copysign(dt, f[S.TURN])
+        f[S.TURN] = 0.0 if abs(f[S.TURN]) <= dt else f[S.TURN] - step
+        _wheels(act, 0.0, math.copysign(1.5, step), k)
+        return True
+    if f[S.LEG] <= 0.0:
+        return False  # a new leg draws from the world's generator: Python's
+    f[S.LEG] -= dt
+    _wheels(act, k[K_CRUISE], 0.0, k)
+    return True
+
+
+@numba.njit(cache=True)
+def free_walks(obs, floats, ints, leds, ground, inbox, lx, lb, cam_at: int, k_seen: int,
+               grip: int, k, out, handled) -> None:
+    """Run the step of every robot that :func:`_free` handles: its state rows updated, its
+    action in ``out[b, i]``, ``handled[b, i]`` True; all others untouched.
+
+    ``inbox[b, i]`` counts the symbols its Python inbox holds; ``lx``, ``lb`` are the camera
+    entries' x in the robot's frame and bearing (numpy's, as ``OnTerrain.leds`` computes them).
+    """
+    f = np.empty(floats.shape[2])
+    n = np.empty(ints.shape[2], dtype=np.int64)
+    row_leds = np.empty(8, dtype=np.int8)
+    row_ground = np.empty(8, dtype=np.bool_)
+    act = np.empty(out.shape[2])
+    g = np.empty(4, dtype=np.int64)
+    for b in range(obs.shape[0]):
+        for i in range(obs.shape[1]):
+            handled[b, i] = False
+            op = ints[b, i, S.OP]
+            if op != OP_PHOTOTAXIS and op != OP_RANDOM_WALK:
+                continue
+            o = obs[b, i]
+            if inbox[b, i] > 0 or o[grip] > 0 or o[grip + 1] > 0:
+                continue  # connected, or symbols to drop: Python's
+            f[:] = floats[b, i]
+            n[:] = ints[b, i]
+            row_leds[:] = leds[b, i]
+            row_ground[:] = ground[b, i]
+            act[:] = 0.0
+            act[11] = -1.0
+            act[12] = -1.0
+            n[S.NOTES] = 0  # nobody grips me
+            if n[S.FRESH]:
+                n[S.FRESH] = 0
+                n[S.FLAG_BITS] = 0
+            for s in range(4):
+                g[s] = int(np.rint(o[s]))
+            walk = op == OP_RANDOM_WALK
+            if not walk and _is_drop(g[FRONT]):
+                n[S.W_OVER_HOLE] = 1
+            if not walk and n[S.W_MODE] == ENTITY:
+                if n[S.W_OVER_HOLE]:
+                    continue
+                n[S.W_MODE], n[S.W_SET_OFF] = GO, 0
+            cam = o[cam_at:cam_at + 4 * k_seen].reshape(k_seen, 4)
+            if not _free(o, g, walk, cam, lx[b, i], lb[b, i], f, n, row_leds, row_ground, act, k):
+                continue
+            act[2] = 1.0 if n[S.GRIPPER] else 0.0
+            for s in range(8):
+                act[3 + s] = row_leds[s]
+            floats[b, i] = f
+            ints[b, i] = n
+            leds[b, i] = row_leds
+            ground[b, i] = row_ground
+            out[b, i] = act
+            handled[b, i] = True
