@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 
-from swarmenv.sensing.pairs import distance, near_pairs
+from swarmenv.sensing.pairs import distance
 
 __all__ = ["camera", "sector_points"]
 
@@ -18,7 +21,8 @@ def sector_points(pos: np.ndarray, angle: np.ndarray, radius: float) -> np.ndarr
 
 DENSE_UP_TO = 32
 """Robots a world up to which the camera compares every robot with every LED sector at once;
-above it a k-d tree finds the robots near enough to matter (the same readings, bit for bit)."""
+above it a grid of cells as wide as the reach finds the robots near enough to matter (the same
+readings, bit for bit)."""
 
 
 def camera(pos: np.ndarray, angle: np.ndarray, leds: np.ndarray, radius: float, view: float = 0.5,
@@ -78,25 +82,83 @@ def _near_pairs(pos, pts, colour, view: float, radius: float, k_eff: int):
     b, n = pos.shape[:2]
     d = np.full((b, n, k_eff), np.inf)
     r = np.zeros((b, n, k_eff, 2))
-    col = np.zeros((b, n, k_eff), dtype=colour.dtype)
-    sector = np.arange(8)
-    for w in range(b):
-        me, other = near_pairs(pos[w], pos[w], view + radius)
-        apart = me != other
-        me = np.repeat(me[apart], 8)
-        idx = (other[apart, None] * 8 + sector).reshape(-1)
-        lit = colour[w, idx] > 0
-        me, idx = me[lit], idx[lit]
-        rel = pts[w, idx] - pos[w, me]
-        dist = distance(rel)
-        seen = dist <= view
-        me, idx, rel, dist = me[seen], idx[seen], rel[seen], dist[seen]
-        order = np.lexsort((idx, dist, me))  # by robot, then range, then sector: as the stable sort
-        me, idx, rel, dist = me[order], idx[order], rel[order], dist[order]
-        rank = np.arange(len(me)) - np.searchsorted(me, me, side="left")
-        keep = rank < k_eff
-        me, rank = me[keep], rank[keep]
-        d[w, me, rank] = dist[keep]
-        r[w, me, rank] = rel[keep]
-        col[w, me, rank] = colour[w, idx[keep]]
-    return d, r, col
+    col = np.zeros((b, n, k_eff), dtype=np.int64)
+    _near_kernel(np.ascontiguousarray(pos, dtype=np.float64), np.ascontiguousarray(pts),
+                 np.ascontiguousarray(colour, dtype=np.int64), view, view + radius, d, r, col)
+    return d, r, col.astype(colour.dtype)
+
+
+@numba.njit(cache=True, fastmath=False)
+def _near_kernel(pos, pts, colour, view, reach, d, r, col):
+    """Each robot's ``k`` closest lit sectors of the robots in the 3 × 3 grid cells (of side
+    at least ``reach``) round its own, kept sorted by range, then sector index: the order of the
+    stable sort over every pair, and ``distance``'s arithmetic."""
+    n_worlds, n = pos.shape[:2]
+    k = d.shape[2]
+    cell_x = np.empty(n, dtype=np.int64)
+    cell_y = np.empty(n, dtype=np.int64)
+    for w in range(n_worlds):
+        x0, y0 = pos[w, 0, 0], pos[w, 0, 1]
+        for i in range(n):
+            x0, y0 = min(x0, pos[w, i, 0]), min(y0, pos[w, i, 1])
+        x1, y1 = x0, y0
+        for i in range(n):
+            x1, y1 = max(x1, pos[w, i, 0]), max(y1, pos[w, i, 1])
+        side = reach * (1 + 1e-9) + 1e-12  # a hair wider: rounding never splits a pair in reach
+        while ((x1 - x0) / side + 1) * ((y1 - y0) / side + 1) > 16 * n + 1024:
+            side *= 2  # robots spread far apart: fewer, larger cells (still every pair in reach)
+        nx, ny = 1, 1
+        for i in range(n):
+            cell_x[i] = math.floor((pos[w, i, 0] - x0) / side)
+            cell_y[i] = math.floor((pos[w, i, 1] - y0) / side)
+            nx, ny = max(nx, cell_x[i] + 1), max(ny, cell_y[i] + 1)
+        start = np.zeros(nx * ny + 1, dtype=np.int64)  # robots by cell: counting sort
+        for i in range(n):
+            start[cell_y[i] * nx + cell_x[i] + 1] += 1
+        for c in range(nx * ny):
+            start[c + 1] += start[c]
+        fill = start[:-1].copy()
+        members = np.empty(n, dtype=np.int64)
+        for i in range(n):
+            c = cell_y[i] * nx + cell_x[i]
+            members[fill[c]] = i
+            fill[c] += 1
+        for i in range(n):
+            px, py = pos[w, i, 0], pos[w, i, 1]
+            kept = 0
+            best_d = d[w, i]
+            best_idx = np.empty(k, dtype=np.int64)
+            for cy in range(max(cell_y[i] - 1, 0), min(cell_y[i] + 2, ny)):
+                for cx in range(max(cell_x[i] - 1, 0), min(cell_x[i] + 2, nx)):
+                    c = cy * nx + cx
+                    for m in range(start[c], start[c + 1]):
+                        j = members[m]
+                        if j == i:
+                            continue
+                        for s in range(8):
+                            idx = j * 8 + s
+                            if colour[w, idx] <= 0:
+                                continue
+                            rx = pts[w, idx, 0] - px
+                            ry = pts[w, idx, 1] - py
+                            dist = np.sqrt(rx * rx + ry * ry)
+                            if not dist <= view:
+                                continue
+                            if kept == k and (dist > best_d[k - 1] or
+                                              (dist == best_d[k - 1] and idx > best_idx[k - 1])):
+                                continue
+                            at = kept if kept < k else k - 1  # insert, the worst falling off
+                            while at > 0 and (best_d[at - 1] > dist or
+                                              (best_d[at - 1] == dist and best_idx[at - 1] > idx)):
+                                if at < k:
+                                    best_d[at] = best_d[at - 1]
+                                    best_idx[at] = best_idx[at - 1]
+                                at -= 1
+                            best_d[at] = dist
+                            best_idx[at] = idx
+                            kept = min(kept + 1, k)
+            for e in range(kept):
+                idx = best_idx[e]
+                r[w, i, e, 0] = pts[w, idx, 0] - px
+                r[w, i, e, 1] = pts[w, idx, 1] - py
+                col[w, i, e] = colour[w, idx]
