@@ -124,6 +124,46 @@ def test_on_pipe_is_pipe_distance_at_most_zero_for_points_near_and_far():
     assert not GroundMap(7.0, 7.0, pipes=pipes[:1]).on_pipe(np.array([[6.9, 6.9]])).any()
 
 
+def _random_regions(rng, n: int):
+    regions = []
+    for _ in range(n):
+        x0, y0 = rng.uniform(0.0, 6.0, 2).round(2)  # on a 1 cm lattice: points land on sides
+        w, h = rng.uniform(0.01, 1.5, 2).round(2) + 0.01
+        regions.append((int(rng.integers(1, 5)), (x0, y0, x0 + w, y0 + h)))
+    return regions
+
+
+def test_the_grid_paints_what_painting_every_region_in_order_paints():
+    """ground_at looks up each point's grid cell; the answer is that of painting every region
+    over every point in order (later over earlier), sides and corners included."""
+    rng = np.random.default_rng(5)
+    regions = _random_regions(rng, 300)
+    ground = GroundMap(7.5, 7.5, regions)
+    pts = np.concatenate([rng.uniform(-0.5, 8.0, (4000, 2)), rng.integers(-20, 760, (4000, 2)) / 100,
+                          [[np.nan, 1.0], [np.inf, 2.0], [1.0, -np.inf], [1.0, 1.0]]]).reshape(-1, 3, 2)
+    want = np.full(pts.shape[:-1], FLOOR, dtype=np.int8)
+    for c, (x0, y0, x1, y1) in regions:
+        x, y = pts[..., 0], pts[..., 1]
+        want[(x >= x0) & (x < x1) & (y >= y0) & (y < y1)] = c
+    got = ground.ground_at(pts)
+    assert got.shape == want.shape and got.dtype == np.int8
+    np.testing.assert_array_equal(got, want)
+    assert len(np.unique(want)) == 5  # every code shows, floor too
+
+
+def test_near_hole_is_hole_distance_below_the_reach():
+    rng = np.random.default_rng(6)
+    regions = [(HOLE, r) for _, r in _random_regions(rng, 120)]
+    ground = GroundMap(7.5, 7.5, regions)
+    pts = np.concatenate([rng.uniform(-0.5, 8.0, (6000, 2)), rng.integers(-20, 760, (3000, 2)) / 100])
+    for reach in (0.058, 0.3):
+        want = ground.hole_distance(pts) < reach
+        assert 0.05 < want.mean() < 0.95
+        np.testing.assert_array_equal(ground.near_hole(pts.reshape(-1, 3, 2), reach),
+                                      want.reshape(-1, 3))
+    assert not GroundMap(1.0, 1.0).near_hole(pts, 0.1).any()
+
+
 def test_clip_to_disc_gives_the_chord_inside_each_disc():
     a, b = np.array([[0.0, 0.0], [0.0, 1.0]]), np.array([[2.0, 0.0], [2.0, 1.0]])
     ends, meets = clip_to_disc(a, b, np.array([[1.0, 0.0], [1.95, 0.3]]), 0.5)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numba
 import numpy as np
 
 from swarmenv.sim.render import Polygon
@@ -46,6 +47,91 @@ def clip_to_disc(a: np.ndarray, b: np.ndarray, centre: np.ndarray,
     return ends, meets
 
 
+@numba.njit(cache=True, fastmath=False)
+def _cell_index(rects: np.ndarray, x0: float, y0: float, side: float, nx: int,
+                ny: int) -> tuple[np.ndarray, np.ndarray]:
+    """The rectangles ``[K, 4]`` overlapping each cell of an ``nx × ny`` grid of ``side``
+    from ``(x0, y0)``, in their order: CSR ``start[nx·ny + 1]``, ``members``."""
+    count = np.zeros(nx * ny + 1, dtype=np.int64)
+    for pass_ in range(2):
+        members = np.empty(count[-1], dtype=np.int64)
+        fill = count[:-1].copy()
+        for k in range(rects.shape[0]):
+            ix0 = min(max(math.floor((rects[k, 0] - x0) / side), 0), nx - 1)
+            ix1 = min(max(math.floor((rects[k, 2] - x0) / side), 0), nx - 1)
+            iy0 = min(max(math.floor((rects[k, 1] - y0) / side), 0), ny - 1)
+            iy1 = min(max(math.floor((rects[k, 3] - y0) / side), 0), ny - 1)
+            for iy in range(iy0, iy1 + 1):
+                for ix in range(ix0, ix1 + 1):
+                    c = iy * nx + ix
+                    if pass_ == 0:
+                        count[c + 1] += 1
+                    else:
+                        members[fill[c]] = k
+                        fill[c] += 1
+        if pass_ == 0:
+            for c in range(nx * ny):
+                count[c + 1] += count[c]
+    return count, members
+
+
+@numba.njit(cache=True, fastmath=False)
+def _paint(x, y, out, codes, rects, x0, y0, side, nx, ny, start, members) -> None:
+    """``out[j]``: the code of the last region in painting order holding point ``j``, for
+    the regions of its grid cell only (a point's cell lies in every holding region's range of
+    cells: the cell of a coordinate grows with it)."""
+    for j in range(x.shape[0]):
+        if not (math.isfinite(x[j]) and math.isfinite(y[j])):
+            continue
+        ix = math.floor((x[j] - x0) / side)
+        iy = math.floor((y[j] - y0) / side)
+        if not (0 <= ix < nx and 0 <= iy < ny):
+            continue  # outside every region's box
+        c = iy * nx + ix
+        for m in range(start[c], start[c + 1]):
+            k = members[m]
+            if x[j] >= rects[k, 0] and x[j] < rects[k, 2] and y[j] >= rects[k, 1] and y[j] < rects[k, 3]:
+                out[j] = codes[k]
+
+
+@numba.njit(cache=True, fastmath=False)
+def _within(x, y, reach, out, rects, x0, y0, side, nx, ny, start, members) -> None:
+    """``out[j]``: whether point ``j`` lies nearer than ``reach`` to one of the rectangles,
+    ``hole_distance``'s arithmetic, the grid's rectangles being grown by at least ``reach``."""
+    for j in range(x.shape[0]):
+        if not (math.isfinite(x[j]) and math.isfinite(y[j])):
+            continue
+        ix = math.floor((x[j] - x0) / side)
+        iy = math.floor((y[j] - y0) / side)
+        if not (0 <= ix < nx and 0 <= iy < ny):
+            continue
+        c = iy * nx + ix
+        for m in range(start[c], start[c + 1]):
+            k = members[m]
+            dx = max(max(rects[k, 0] - x[j], x[j] - rects[k, 2]), 0.0)
+            dy = max(max(rects[k, 1] - y[j], y[j] - rects[k, 3]), 0.0)
+            if np.sqrt(dx * dx + dy * dy) < reach:
+                out[j] = True
+                break
+
+
+class _Grid:
+    """Rectangles indexed by the cells of a uniform grid over their bounding box."""
+
+    def __init__(self, rects: np.ndarray) -> None:
+        lo, hi = rects[:, :2].min(0), rects[:, 2:].max(0)
+        span = np.maximum(hi - lo, 1e-9)
+        # about four cells a rectangle, never more than a million
+        self.side = float(max(math.sqrt(span[0] * span[1] / (4 * len(rects))), span.max() / 1000, 1e-9))
+        self.x0, self.y0 = float(lo[0]), float(lo[1])
+        self.nx = math.floor(span[0] / self.side) + 1
+        self.ny = math.floor(span[1] / self.side) + 1
+        self.start, self.members = _cell_index(rects, self.x0, self.y0, self.side, self.nx, self.ny)
+
+    def args(self) -> tuple:
+        return self.x0, self.y0, self.side, self.nx, self.ny, self.start, self.members
+
+
 _ALL_PAIRS_UP_TO = 4096
 """Point-pipe pairs up to which :meth:`GroundMap.ground_at` measures every pair at once (the
 same answer as :meth:`GroundMap.on_pipe`, cheaper for a few robots)."""
@@ -78,14 +164,19 @@ class GroundMap:
         """Radius of each pipe ``[P]``."""
         self.holes = self.rects[self.codes == HOLE]
         """The hole regions ``[H, 4]``: where nothing but a pipe carries a robot."""
+        self._grid = _Grid(self.rects) if len(self.rects) else None
+        self._near_grids: dict[float, _Grid] = {}
 
     def ground_at(self, points: np.ndarray) -> np.ndarray:
         """Ground codes ``int8[...]`` at points ``[..., 2]``."""
         p = np.asarray(points, dtype=np.float64)
         x, y = p[..., 0], p[..., 1]
         out = np.full(x.shape, FLOOR, dtype=np.int8)
-        for code, (x0, y0, x1, y1) in zip(self.codes, self.rects, strict=True):
-            out[(x >= x0) & (x < x1) & (y >= y0) & (y < y1)] = code
+        if self._grid is not None:
+            flat = out.reshape(-1)
+            _paint(np.ascontiguousarray(x).reshape(-1), np.ascontiguousarray(y).reshape(-1), flat,
+                   self.codes, self.rects, *self._grid.args())
+            out = flat.reshape(x.shape)
         if len(self.pipe_ends):
             if x.size * len(self.pipe_ends) <= _ALL_PAIRS_UP_TO:
                 out[self.pipe_distance(p) <= 0.0] = PIPE
@@ -142,6 +233,22 @@ class GroundMap:
         lo, hi = self.holes[:, :2], self.holes[:, 2:]
         gap = np.linalg.norm(np.maximum(np.maximum(lo - p, p - hi), 0.0), axis=-1)
         return gap.min(-1) if gap.shape[-1] else np.full(gap.shape[:-1], np.inf)
+
+    def near_hole(self, points: np.ndarray, reach: float) -> np.ndarray:
+        """``hole_distance(points) < reach``, measured only against the holes whose box grown
+        by ``reach`` holds the point (the same arithmetic, so the same answer)."""
+        p = np.asarray(points, dtype=np.float64)
+        out = np.zeros(p.shape[:-1], dtype=bool)
+        if not len(self.holes):
+            return out
+        grid = self._near_grids.get(reach)
+        if grid is None:
+            grow = reach * (1 + 1e-9) + 1e-12
+            grid = self._near_grids[reach] = _Grid(self.holes + np.array([-grow, -grow, grow, grow]))
+        flat = out.reshape(-1)
+        _within(np.ascontiguousarray(p[..., 0]).reshape(-1), np.ascontiguousarray(p[..., 1]).reshape(-1),
+                reach, flat, self.holes, *grid.args())
+        return flat.reshape(out.shape)
 
     def sensors(self, pos: np.ndarray, angle: np.ndarray, reach: float) -> np.ndarray:
         """The four ground sensors of robots at ``pos[..., 2]`` heading ``angle[...]``:

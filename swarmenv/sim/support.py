@@ -113,7 +113,7 @@ def support_depth(pos: np.ndarray, labels: np.ndarray, ground: GroundMap,
                   np.sin(2 * np.pi * k / foot.directions)], -1)           # [D, 2]
     ext = p[:, None] + foot.radius * u[None]                              # [n, D, 2] extreme points
     val = np.einsum("ndj,dj->nd", ext, u)
-    near = ground.hole_distance(p) < foot.radius
+    near = ground.near_hole(p, foot.radius)
     if near.any():
         pts, ok = _support_points(ground, p[near], foot, u)              # [m, C, 2]
         v = np.where(ok[..., None], pts @ u.T, -np.inf)                   # [m, C, D]
