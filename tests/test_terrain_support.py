@@ -165,3 +165,36 @@ def test_the_support_depth_matches_a_brute_force_hull_near_holes_corners_and_pip
         got = float(_depth(xy, gripping, g)[0, 0])
         want = _brute_depth(xy[0], g)
         assert got == pytest.approx(want, abs=1.5e-3) or (want < 0 and got < 0), (seed, got, want)
+
+
+def test_the_compiled_support_extremes_are_those_of_every_candidate_point():
+    """Near holes, each footprint's extreme support point in every direction comes from a
+    kernel that clips only the holes in reach; it is the first best of every candidate point
+    (rim, holes' sides, pipes) that counts, as :func:`_support_points` lists them."""
+    from swarmenv.sim import support
+    from swarmenv.sim.terrain import scalable_config
+
+    ground = build_terrain(scalable_config(100)).ground
+    rng = np.random.default_rng(8)
+    holes = ground.holes[rng.integers(0, len(ground.holes), 400)]
+    # centres round holes' sides and corners, on pipes, and some far from any hole
+    centre = np.concatenate([rng.uniform(holes[:, :2] - 0.07, holes[:, 2:] + 0.07),
+                             rng.uniform([0.0, 0.0], [ground.width, ground.height], (200, 2))])
+    centre = centre[ground.near_hole(centre, FOOT.radius)]
+    assert len(centre) > 200
+    k = np.arange(FOOT.directions)
+    u = np.stack([np.cos(2 * np.pi * k / FOOT.directions), np.sin(2 * np.pi * k / FOOT.directions)], -1)
+    pts, ok = support._support_points(ground, centre, FOOT, u)
+    v = np.where(ok[..., None], np.einsum("mcj,dj->mcd", pts, u), -np.inf)
+    best = v.argmax(1)
+    want_val = np.take_along_axis(v, best[:, None], 1)[:, 0]
+    want_ext = np.take_along_axis(pts, best[..., None], 1)
+    val, ext = np.empty_like(want_val), np.empty_like(want_ext)
+    grid = ground.near_grid(FOOT.radius)
+    support._near_extremes(centre, u, FOOT.radius, FOOT.radius ** 2, FOOT.nudge, ground.holes,
+                           grid.x0, grid.y0, grid.side, grid.nx, grid.ny, grid.start, grid.members,
+                           ground.grid_args(), val, ext)
+    np.testing.assert_array_equal(val, want_val)
+    np.testing.assert_array_equal(ext, want_ext)
+    assert (best >= FOOT.directions).any(1).mean() > 0.2  # sides and pipes: extremes of many
+    assert (~ok[:, :FOOT.directions]).any(1).mean() > 0.5  # rim points over holes do not count

@@ -11,7 +11,7 @@ import numpy as np
 from swarmenv.sim.render import Polygon
 
 __all__ = ["FLOOR", "GROUND_NAMES", "GROUND_RGB", "HOLE", "LEFT_BAR", "PIPE", "REFLECTIVE",
-           "RIGHT_BAR", "SENSOR_BEARINGS", "GroundMap", "clip_to_disc"]
+           "RIGHT_BAR", "SENSOR_BEARINGS", "GroundMap", "clip_to_disc", "code_at"]
 
 FLOOR, HOLE, REFLECTIVE, LEFT_BAR, RIGHT_BAR, PIPE = range(6)
 GROUND_NAMES = ("floor", "hole", "reflective", "left-bar", "right-bar", "pipe")
@@ -95,6 +95,32 @@ def _paint(x, y, out, codes, rects, x0, y0, side, nx, ny, start, members) -> Non
 
 
 @numba.njit(cache=True, fastmath=False)
+def code_at(x: float, y: float, codes, rects, x0, y0, side, nx, ny, start, members, pipe_a, pipe_b,
+            pipe_radius) -> int:
+    """The ground code at one point, ``ground_at``'s answer (for kernels): the painted regions
+    of its cell, then the pipes' strips by ``_strip_gap``'s arithmetic."""
+    code = FLOOR
+    if math.isfinite(x) and math.isfinite(y) and nx > 0:
+        ix = math.floor((x - x0) / side)
+        iy = math.floor((y - y0) / side)
+        if 0 <= ix < nx and 0 <= iy < ny:
+            c = iy * nx + ix
+            for m in range(start[c], start[c + 1]):
+                k = members[m]
+                if x >= rects[k, 0] and x < rects[k, 2] and y >= rects[k, 1] and y < rects[k, 3]:
+                    code = codes[k]
+    for q in range(pipe_a.shape[0]):
+        d0, d1 = pipe_b[q, 0] - pipe_a[q, 0], pipe_b[q, 1] - pipe_a[q, 1]
+        t = ((x - pipe_a[q, 0]) * d0 + (y - pipe_a[q, 1]) * d1) / max(d0 * d0 + d1 * d1, 1e-18)
+        if t < 0.0 or t > 1.0:
+            continue
+        r0, r1 = x - (pipe_a[q, 0] + t * d0), y - (pipe_a[q, 1] + t * d1)
+        if np.sqrt(r0 * r0 + r1 * r1) - pipe_radius[q] <= 0.0:
+            return PIPE
+    return code
+
+
+@numba.njit(cache=True, fastmath=False)
 def _within(x, y, reach, out, rects, x0, y0, side, nx, ny, start, members) -> None:
     """``out[j]``: whether point ``j`` lies nearer than ``reach`` to one of the rectangles,
     ``hole_distance``'s arithmetic, the grid's rectangles being grown by at least ``reach``."""
@@ -166,6 +192,21 @@ class GroundMap:
         """The hole regions ``[H, 4]``: where nothing but a pipe carries a robot."""
         self._grid = _Grid(self.rects) if len(self.rects) else None
         self._near_grids: dict[float, _Grid] = {}
+
+    def grid_args(self) -> tuple:
+        """What :func:`code_at` takes after the point: regions, their grid, the pipes."""
+        grid = self._grid.args() if self._grid is not None else (
+            0.0, 0.0, 1.0, 0, 0, np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int64))
+        return (self.codes, self.rects, *grid, np.ascontiguousarray(self.pipe_ends[:, 0]),
+                np.ascontiguousarray(self.pipe_ends[:, 1]), self.pipe_radius)
+
+    def near_grid(self, reach: float):
+        """The holes grown by a hair more than ``reach``, indexed by a grid (:meth:`near_hole`)."""
+        grid = self._near_grids.get(reach)
+        if grid is None:
+            grow = reach * (1 + 1e-9) + 1e-12
+            grid = self._near_grids[reach] = _Grid(self.holes + np.array([-grow, -grow, grow, grow]))
+        return grid
 
     def ground_at(self, points: np.ndarray) -> np.ndarray:
         """Ground codes ``int8[...]`` at points ``[..., 2]``."""
@@ -241,10 +282,7 @@ class GroundMap:
         out = np.zeros(p.shape[:-1], dtype=bool)
         if not len(self.holes):
             return out
-        grid = self._near_grids.get(reach)
-        if grid is None:
-            grow = reach * (1 + 1e-9) + 1e-12
-            grid = self._near_grids[reach] = _Grid(self.holes + np.array([-grow, -grow, grow, grow]))
+        grid = self.near_grid(reach)
         flat = out.reshape(-1)
         _within(np.ascontiguousarray(p[..., 0]).reshape(-1), np.ascontiguousarray(p[..., 1]).reshape(-1),
                 reach, flat, self.holes, *grid.args())

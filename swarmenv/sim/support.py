@@ -14,12 +14,14 @@ are carried between the two lines.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-from swarmenv.sim.ground import HOLE, PIPE, GroundMap, clip_to_disc
+from swarmenv.sim.ground import HOLE, PIPE, GroundMap, clip_to_disc, code_at
 from swarmenv.sim.sbot import SBots
 
 __all__ = ["Falls", "FootSpec", "entity_labels", "support_depth", "unsupported"]
@@ -88,6 +90,125 @@ def _support_points(ground: GroundMap, centre: np.ndarray, foot: FootSpec,
     return np.concatenate(parts, 1), np.concatenate(ok, 1)
 
 
+@numba.njit(cache=True, fastmath=False, inline="always")
+def _clip(ax, ay, bx, by, cx, cy, radius, radius2):
+    """``clip_to_disc``'s arithmetic for one segment and one disc: t0, t1, whether it meets."""
+    d0, d1 = bx - ax, by - ay
+    f0, f1 = ax - cx, ay - cy
+    dd = max(d0 * d0 + d1 * d1, 1e-18)
+    half_b = (f0 * d0 + f1 * d1) / dd
+    disc = half_b * half_b - ((f0 * f0 + f1 * f1) - radius2) / dd
+    root = np.sqrt(max(disc, 0.0))
+    t0 = min(max(-half_b - root, 0.0), 1.0)
+    t1 = min(max(-half_b + root, 0.0), 1.0)
+    return t0, t1, disc > 0.0 and t1 > t0
+
+
+@numba.njit(cache=True, fastmath=False)
+def _near_extremes(centre, u, radius, radius2, nudge, holes, hx0, hy0, hside, hnx, hny, hstart,
+                   hmembers, ground, val, ext):
+    """Each footprint's support extreme in every direction ``u[D]``, for footprints round
+    ``centre[M]`` that reach a hole: the value and the point of the first best candidate in
+    :func:`_support_points`' order (rim, holes' sides, pipes), those that cannot count left
+    out. Only the holes whose grown box holds the centre (grid ``h…``) are clipped; the others'
+    sides miss the footprint."""
+    n_dirs = u.shape[0]
+    pipe_a, pipe_b = ground[-3], ground[-2]
+    cand = np.empty((n_dirs + 8 * holes.shape[0] + 2 * pipe_a.shape[0], 2))
+    nx = (0.0, 1.0, 0.0, -1.0)  # outward normals of a hole's bottom, right, top, left sides
+    ny = (-1.0, 0.0, 1.0, 0.0)
+    for m in range(centre.shape[0]):
+        cx, cy = centre[m, 0], centre[m, 1]
+        n_ok = 0
+        for d in range(n_dirs):
+            px, py = cx + radius * u[d, 0], cy + radius * u[d, 1]
+            code = code_at(px, py, *ground)
+            if code != HOLE and code != PIPE:
+                cand[n_ok, 0], cand[n_ok, 1] = px, py
+                n_ok += 1
+        ix, iy = math.floor((cx - hx0) / hside), math.floor((cy - hy0) / hside)
+        if 0 <= ix < hnx and 0 <= iy < hny:
+            c = iy * hnx + ix
+            for k_at in range(hstart[c], hstart[c + 1]):
+                x0, y0, x1, y1 = holes[hmembers[k_at]]
+                xs = (x0, x1, x1, x0, x0)
+                ys = (y0, y0, y1, y1, y0)
+                for e in range(4):
+                    ax, ay, bx, by = xs[e], ys[e], xs[e + 1], ys[e + 1]
+                    t0, t1, meets = _clip(ax, ay, bx, by, cx, cy, radius, radius2)
+                    if not meets:
+                        continue
+                    for t in (t0, t1):
+                        ex, ey = ax + t * (bx - ax), ay + t * (by - ay)
+                        code = code_at(ex + nudge * nx[e], ey + nudge * ny[e], *ground)
+                        if code != HOLE and code != PIPE:
+                            cand[n_ok, 0], cand[n_ok, 1] = ex, ey
+                            n_ok += 1
+        for q in range(pipe_a.shape[0]):
+            ax, ay, bx, by = pipe_a[q, 0], pipe_a[q, 1], pipe_b[q, 0], pipe_b[q, 1]
+            t0, t1, meets = _clip(ax, ay, bx, by, cx, cy, radius, radius2)
+            if meets:
+                for t in (t0, t1):
+                    cand[n_ok, 0], cand[n_ok, 1] = ax + t * (bx - ax), ay + t * (by - ay)
+                    n_ok += 1
+        for d in range(n_dirs):
+            if n_ok == 0:  # argmax over nothing but -inf: the first candidate, the first rim point
+                val[m, d] = -np.inf
+                ext[m, d, 0], ext[m, d, 1] = cx + radius * u[0, 0], cy + radius * u[0, 1]
+                continue
+            best, at = -np.inf, 0
+            for j in range(n_ok):
+                v = cand[j, 0] * u[d, 0] + cand[j, 1] * u[d, 1]
+                if j == 0 or v > best:
+                    best, at = v, j
+            val[m, d] = best
+            ext[m, d, 0], ext[m, d, 1] = cand[at, 0], cand[at, 1]
+
+
+@numba.njit(cache=True, fastmath=False)
+def _rim_extremes(p, u, radius, ext, val):
+    """A footprint's extreme points ``p + radius·u`` in every direction, and their values."""
+    for i in range(p.shape[0]):
+        for d in range(u.shape[0]):
+            ex, ey = p[i, 0] + radius * u[d, 0], p[i, 1] + radius * u[d, 1]
+            ext[i, d, 0], ext[i, d, 1] = ex, ey
+            val[i, d] = ex * u[d, 0] + ey * u[d, 1]
+
+
+@numba.njit(cache=True, fastmath=False)
+def _hull_depths(order, starts, count, val, ext, com, depth):
+    """Each entity's depth: its extreme point in every direction is its first member's (in
+    index order) with the best value, and the depth is the least distance from its centre of
+    mass to the lines through consecutive extreme points (−inf without two distinct points
+    or with a direction it has no support in)."""
+    n_dirs = val.shape[1]
+    a = np.empty((n_dirs, 2))
+    for e in range(starts.shape[0]):
+        s0, s1 = starts[e], starts[e] + count[e]
+        finite = True
+        for d in range(n_dirs):
+            top = val[order[s0], d]
+            for q in range(s0 + 1, s1):
+                top = max(top, val[order[q], d])
+            finite = finite and math.isfinite(top)
+            w = order[s0]
+            for q in range(s0, s1):
+                if val[order[q], d] == top:
+                    w = order[q]
+                    break
+            a[d, 0], a[d, 1] = ext[w, d, 0], ext[w, d, 1]
+        best, edge = np.inf, False
+        for d in range(n_dirs):
+            nxt = (d + 1) % n_dirs
+            sx, sy = a[nxt, 0] - a[d, 0], a[nxt, 1] - a[d, 1]
+            length = np.sqrt(sx * sx + sy * sy)
+            if length > 1e-9:
+                edge = True
+                rx, ry = com[e, 0] - a[d, 0], com[e, 1] - a[d, 1]
+                best = min(best, (sx * ry - sy * rx) / length)
+        depth[e] = best if edge and finite else -np.inf
+
+
 def support_depth(pos: np.ndarray, labels: np.ndarray, ground: GroundMap,
                   foot: FootSpec = FootSpec()) -> np.ndarray:
     """How far ``[B, R]`` each robot's entity has its centre of mass inside its support
@@ -111,31 +232,22 @@ def support_depth(pos: np.ndarray, labels: np.ndarray, ground: GroundMap,
     k = np.arange(foot.directions)
     u = np.stack([np.cos(2 * np.pi * k / foot.directions),
                   np.sin(2 * np.pi * k / foot.directions)], -1)           # [D, 2]
-    ext = p[:, None] + foot.radius * u[None]                              # [n, D, 2] extreme points
-    val = np.einsum("ndj,dj->nd", ext, u)
+    ext, val = np.empty((len(p), len(u), 2)), np.empty((len(p), len(u)))
+    u = np.ascontiguousarray(u)
+    _rim_extremes(p, u, foot.radius, ext, val)                           # [n, D, 2], [n, D]
     near = ground.near_hole(p, foot.radius)
     if near.any():
-        pts, ok = _support_points(ground, p[near], foot, u)              # [m, C, 2]
-        v = np.where(ok[..., None], pts @ u.T, -np.inf)                   # [m, C, D]
-        best = v.argmax(1)                                                # [m, D]
-        val[near] = np.take_along_axis(v, best[:, None], 1)[:, 0]
-        ext[near] = np.take_along_axis(pts, best[..., None], 1)
-    # each entity's extreme point in each direction: its members' best
+        centre = np.ascontiguousarray(p[near])
+        val_near, ext_near = np.empty((len(centre), len(u))), np.empty((len(centre), len(u), 2))
+        grid = ground.near_grid(foot.radius)
+        _near_extremes(centre, u, foot.radius, foot.radius ** 2, foot.nudge,
+                       ground.holes, grid.x0, grid.y0, grid.side, grid.nx, grid.ny, grid.start,
+                       grid.members, ground.grid_args(), val_near, ext_near)
+        val[near], ext[near] = val_near, ext_near
     order = np.argsort(ent, kind="stable")
     starts = np.r_[0, np.cumsum(count)[:-1]]
-    top = np.maximum.reduceat(val[order], starts, axis=0)                 # [E, D]
-    first = np.where(val[order] == top[ent[order]], np.arange(len(p))[:, None], len(p))
-    who = np.minimum.reduceat(first, starts, axis=0)                      # [E, D]
-    a = ext[order][np.minimum(who, len(p) - 1), k]                       # [E, D, 2]
-    side = np.roll(a, -1, axis=1) - a
-    length = np.linalg.norm(side, axis=-1)
-    rel = com[:, None] - a
-    cross = side[..., 0] * rel[..., 1] - side[..., 1] * rel[..., 0]
-    edge = length > 1e-9
-    dist = np.where(edge, cross / np.where(edge, length, 1.0), np.inf)
-    depth = dist.min(1)
-    # one point (or none) is no hull: nothing to balance on
-    depth[~edge.any(1) | ~np.isfinite(top).all(1)] = -np.inf
+    depth = np.empty(n_ent)
+    _hull_depths(order, starts, count, val, ext, com, depth)
     out[idx] = depth[ent]
     return out.reshape(labels.shape)
 
