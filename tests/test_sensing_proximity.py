@@ -188,3 +188,23 @@ def test_large_batches_run_threaded_with_the_same_readings(monkeypatch):
                                                        present=kw["present"][:2], circles=kw["circles"][:2],
                                                        circle_radius=0.1, reflectivity=1.5,
                                                        wall_inset=0.05), atol=1e-9)
+
+
+def test_above_the_grid_threshold_each_robot_reads_what_comparing_every_robot_reads(monkeypatch):
+    """Above 32 robots a world only the robots of the grid cells round each robot are folded
+    in: the same readings bit for bit, crowded, spread out, beyond the walls and absent."""
+    from swarmenv.sensing import proximity
+
+    rng = np.random.default_rng(11)
+    n = 200
+    pos = np.concatenate([rng.uniform(0.0, 2.0, (2, n // 2, 2)),  # crowded: most read something
+                          rng.uniform(-0.3, 6.3, (2, n // 2, 2))], 1)
+    angle = rng.uniform(-np.pi, np.pi, (2, n))
+    present = rng.random((2, n)) < 0.9
+    kw = dict(present=present, circles=rng.uniform(0.0, 6.0, (7, 2)), circle_radius=0.1,
+              reflectivity=1.5)
+    grid = cone_proximity(pos, angle, R, REACH, (6.0, 4.0), **kw)
+    monkeypatch.setattr(proximity, "_GRID_ABOVE", 10**9)
+    every = cone_proximity(pos, angle, R, REACH, (6.0, 4.0), **kw)
+    np.testing.assert_array_equal(grid, every)
+    assert (grid > 0).any(-1).mean() > 0.5 and not grid[~present].any()

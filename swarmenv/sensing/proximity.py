@@ -36,9 +36,56 @@ def _fold(out, row, entry, width, half_w, sectors, ray_x, ray_y, geom, px, py, g
             out[row, s] = value
 
 
+@numba.njit(cache=True, fastmath=False, inline="always")
+def _cell(x: float, side: float, n: int) -> int:
+    """A coordinate's grid cell, clamped to the grid (clamping never parts neighbours)."""
+    if not x == x:
+        return 0
+    return min(max(math.floor(min(max(x / side, -1.0), n + 1.0)), 0), n - 1)
+
+
+@numba.njit(cache=True, fastmath=False)
+def _grid(xy, present, side, nx, ny):
+    """The present robots of each world by grid cell: CSR ``start[B, nx·ny + 1]``, ``members``."""
+    n_worlds, n = present.shape
+    start = np.zeros((n_worlds, nx * ny + 1), dtype=np.int64)
+    members = np.empty((n_worlds, n), dtype=np.int64)
+    cell = np.empty(n, dtype=np.int64)
+    for b in range(n_worlds):
+        for i in range(n):
+            cell[i] = -1
+            if present[b, i]:
+                cell[i] = _cell(xy[b, i, 1], side, ny) * nx + _cell(xy[b, i, 0], side, nx)
+                start[b, cell[i] + 1] += 1
+        for c in range(nx * ny):
+            start[b, c + 1] += start[b, c]
+        fill = start[b, :-1].copy()
+        for i in range(n):
+            if cell[i] >= 0:
+                members[b, fill[cell[i]]] = i
+                fill[cell[i]] += 1
+    return start, members
+
+
+@numba.njit(cache=True, fastmath=False)
+def _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading, cx, cy, rc, rr,
+           radius) -> None:
+    """Fold a disc of radius ``rc`` at (cx, cy), read up to ``rr``, into robot ``row``'s readings."""
+    mx = cx - px
+    my = cy - py
+    dc = math.sqrt(mx * mx + my * my)
+    if dc - rc - radius > rr:
+        return
+    if dc <= rc:  # the centre inside it: touching all round
+        out[row, :] = 1.0
+        return
+    _fold(out, row, entry, w, half_w, sectors, ray_x, ray_y, _GEOM_CIRCLE, px, py, cx, cy, rc,
+          dc - rc, math.atan2(my, mx) - heading, radius, rr)
+
+
 @numba.njit(cache=True, fastmath=False)
 def _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
-           circle_reach):
+           circle_reach, side, nx, ny, start, members):
     """The readings ``out[row]`` of robot ``row`` (flat over worlds × robots)."""
     n_robots = ang.shape[1]
     b = row // n_robots
@@ -57,56 +104,57 @@ def _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, c
         ray_x[s] = math.cos(heading + s * w - half_w)
         ray_y[s] = math.sin(heading + s * w - half_w)
     n_circles = circles.shape[1]
-    for j in range(n_robots + n_circles):
-        if j < n_robots:
-            if j == i or not present[b, j]:
-                continue
-            cx = xy[b, j, 0]
-            cy = xy[b, j, 1]
-            rc, rr = radius, reach
-        else:
-            cx = circles[b, j - n_robots, 0]
-            cy = circles[b, j - n_robots, 1]
-            rc, rr = circle_radius, circle_reach
-        mx = cx - px
-        my = cy - py
-        dc = math.sqrt(mx * mx + my * my)
-        if dc - rc - radius > rr:
-            continue
-        if dc <= rc:  # the centre inside it: touching all round
-            out[row, :] = 1.0
-            continue
-        _fold(out, row, entry, w, half_w, sectors, ray_x, ray_y, _GEOM_CIRCLE, px, py, cx, cy, rc,
-              dc - rc, math.atan2(my, mx) - heading, radius, rr)
+    if nx > 0:  # the robots of the 3 × 3 cells round mine; farther ones are out of reach
+        ix, iy = _cell(px, side, nx), _cell(py, side, ny)
+        for cy_ in range(max(iy - 1, 0), min(iy + 2, ny)):
+            for cx_ in range(max(ix - 1, 0), min(ix + 2, nx)):
+                c = cy_ * nx + cx_
+                for m in range(start[b, c], start[b, c + 1]):
+                    j = members[b, m]
+                    if j != i:
+                        _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading,
+                               xy[b, j, 0], xy[b, j, 1], radius, reach, radius)
+    else:
+        for j in range(n_robots):
+            if j != i and present[b, j]:
+                _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading,
+                       xy[b, j, 0], xy[b, j, 1], radius, reach, radius)
+    for j in range(n_circles):
+        _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading,
+               circles[b, j, 0], circles[b, j, 1], circle_radius, circle_reach, radius)
     for k in range(walls.shape[0]):  # half-planes {x : n·x >= c}, rows (nx, ny, c)
-        nx = walls[k, 0]
-        ny = walls[k, 1]
-        gap = walls[k, 2] - (nx * px + ny * py)
+        wx = walls[k, 0]
+        wy = walls[k, 1]
+        gap = walls[k, 2] - (wx * px + wy * py)
         if gap - radius > reach:
             continue
         if gap <= 0.0:
             out[row, :] = 1.0
             continue
         _fold(out, row, entry, w, half_w, sectors, ray_x, ray_y, _GEOM_HALFPLANE, px, py,
-              nx, ny, gap, gap, math.atan2(ny, nx) - heading, radius, reach)
+              wx, wy, gap, gap, math.atan2(wy, wx) - heading, radius, reach)
 
 
 @numba.njit(cache=True, fastmath=False)
 def _serial(out, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
-            circle_reach):
+            circle_reach, side, nx, ny, start, members):
     for row in range(out.shape[0]):
         _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
-               circle_reach)
+               circle_reach, side, nx, ny, start, members)
 
 
 @numba.njit(parallel=True, cache=True, fastmath=False)
 def _parallel(out, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
-              circle_reach):
+              circle_reach, side, nx, ny, start, members):
     # flat over every robot of every world, so few worlds of many robots still share the cores
     for row in prange(out.shape[0]):
         _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
-               circle_reach)
+               circle_reach, side, nx, ny, start, members)
 
+
+_GRID_ABOVE = 32
+"""Robots a world above which each robot is compared only with the robots of the grid cells
+round its own (the same readings: the fold keeps each sector's maximum, in any order)."""
 
 _PARALLEL_ROWS = 512
 """Robots (all worlds together) from which the kernel runs on numba's threads: for fewer,
@@ -156,6 +204,14 @@ def cone_proximity(pos: ArrayLike, angle: ArrayLike, radius: float, reach: float
                       [-1.0, 0.0, -wall_inset], [0.0, -1.0, -wall_inset]])
     out = np.zeros((angle.size, sectors))
     kernel = _parallel if angle.size >= _PARALLEL_ROWS else _serial
+    side, nx, ny = 1.0, 0, 0
+    if angle.shape[1] > _GRID_ABOVE:
+        # a robot farther than 2·radius + reach reads nothing of another: cells that wide
+        side = (2 * float(radius) + float(reach)) * (1 + 1e-9) + 1e-12
+        nx, ny = math.floor(width / side) + 1, math.floor(height / side) + 1
+        start, members = _grid(pos, alive, side, nx, ny)
+    else:
+        start, members = np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1), dtype=np.int64)
     kernel(out, pos, angle, alive, float(radius), float(reach), sectors, walls, circles,
-           float(circle_radius), float(reflectivity) * float(reach))
+           float(circle_radius), float(reflectivity) * float(reach), side, nx, ny, start, members)
     return out.reshape(*angle.shape, sectors)
