@@ -67,7 +67,7 @@ def _grid(xy, present, side, nx, ny):
     return start, members
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, inline="always")
 def _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading, cx, cy, rc, rr,
            radius) -> None:
     """Fold a disc of radius ``rc`` at (cx, cy), read up to ``rr``, into robot ``row``'s readings."""
@@ -85,7 +85,8 @@ def _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading, c
 
 @numba.njit(cache=True, fastmath=False)
 def _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
-           circle_reach, side, nx, ny, start, members):
+           circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
+               c_start, c_members):
     """The readings ``out[row]`` of robot ``row`` (flat over worlds × robots)."""
     n_robots = ang.shape[1]
     b = row // n_robots
@@ -119,9 +120,19 @@ def _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, c
             if j != i and present[b, j]:
                 _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading,
                        xy[b, j, 0], xy[b, j, 1], radius, reach, radius)
-    for j in range(n_circles):
-        _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading,
-               circles[b, j, 0], circles[b, j, 1], circle_radius, circle_reach, radius)
+    if nx > 0:  # the circles of the 3 × 3 cells of their own grid round mine
+        ix, iy = _cell(px, c_side, c_nx), _cell(py, c_side, c_ny)
+        for cy_ in range(max(iy - 1, 0), min(iy + 2, c_ny)):
+            for cx_ in range(max(ix - 1, 0), min(ix + 2, c_nx)):
+                c = cy_ * c_nx + cx_
+                for m in range(c_start[b, c], c_start[b, c + 1]):
+                    j = c_members[b, m]
+                    _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading,
+                           circles[b, j, 0], circles[b, j, 1], circle_radius, circle_reach, radius)
+    else:
+        for j in range(n_circles):
+            _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading,
+                   circles[b, j, 0], circles[b, j, 1], circle_radius, circle_reach, radius)
     for k in range(walls.shape[0]):  # half-planes {x : n·x >= c}, rows (nx, ny, c)
         wx = walls[k, 0]
         wy = walls[k, 1]
@@ -137,19 +148,23 @@ def _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, c
 
 @numba.njit(cache=True, fastmath=False)
 def _serial(out, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
-            circle_reach, side, nx, ny, start, members):
+            circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
+               c_start, c_members):
     for row in range(out.shape[0]):
         _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
-               circle_reach, side, nx, ny, start, members)
+               circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
+               c_start, c_members)
 
 
 @numba.njit(parallel=True, cache=True, fastmath=False)
 def _parallel(out, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
-              circle_reach, side, nx, ny, start, members):
+              circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
+               c_start, c_members):
     # flat over every robot of every world, so few worlds of many robots still share the cores
     for row in prange(out.shape[0]):
         _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
-               circle_reach, side, nx, ny, start, members)
+               circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
+               c_start, c_members)
 
 
 _GRID_ABOVE = 32
@@ -210,8 +225,16 @@ def cone_proximity(pos: ArrayLike, angle: ArrayLike, radius: float, reach: float
         side = (2 * float(radius) + float(reach)) * (1 + 1e-9) + 1e-12
         nx, ny = math.floor(width / side) + 1, math.floor(height / side) + 1
         start, members = _grid(pos, alive, side, nx, ny)
+        # and a circle farther than radius + circle_radius + its reach reads nothing
+        c_reach = float(radius) + float(circle_radius) + float(reflectivity) * float(reach)
+        c_side = c_reach * (1 + 1e-9) + 1e-12
+        c_nx, c_ny = math.floor(width / c_side) + 1, math.floor(height / c_side) + 1
+        c_start, c_members = _grid(circles, np.ones(circles.shape[:2], dtype=np.bool_), c_side,
+                                   c_nx, c_ny)
     else:
-        start, members = np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1), dtype=np.int64)
+        start = members = c_start = c_members = np.zeros((1, 1), dtype=np.int64)
+        c_side, c_nx, c_ny = 1.0, 0, 0
     kernel(out, pos, angle, alive, float(radius), float(reach), sectors, walls, circles,
-           float(circle_radius), float(reflectivity) * float(reach), side, nx, ny, start, members)
+           float(circle_radius), float(reflectivity) * float(reach), side, nx, ny, start, members,
+           c_side, c_nx, c_ny, c_start, c_members)
     return out.reshape(*angle.shape, sectors)
