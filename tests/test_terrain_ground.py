@@ -121,6 +121,7 @@ def test_on_pipe_is_pipe_distance_at_most_zero_for_points_near_and_far():
     want = ground.pipe_distance(points) <= 0.0
     assert 0.1 < want.mean() < 0.6
     np.testing.assert_array_equal(ground.on_pipe(points), want)
+    np.testing.assert_array_equal(ground.ground_at(points) == PIPE, want)  # through the pipes' grid
     assert not GroundMap(7.0, 7.0, pipes=pipes[:1]).on_pipe(np.array([[6.9, 6.9]])).any()
 
 

@@ -172,6 +172,7 @@ def test_the_compiled_support_extremes_are_those_of_every_candidate_point():
     kernel that clips only the holes in reach; it is the first best of every candidate point
     (rim, holes' sides, pipes) that counts, as :func:`_support_points` lists them."""
     from swarmenv.sim import support
+    from swarmenv.sim.ground import grid_arrays
     from swarmenv.sim.terrain import scalable_config
 
     ground = build_terrain(scalable_config(100)).ground
@@ -192,8 +193,8 @@ def test_the_compiled_support_extremes_are_those_of_every_candidate_point():
     val, ext = np.empty_like(want_val), np.empty_like(want_ext)
     grid = ground.near_grid(FOOT.radius)
     support._near_extremes(centre, u, FOOT.radius, FOOT.radius ** 2, FOOT.nudge, ground.holes,
-                           grid.x0, grid.y0, grid.side, grid.nx, grid.ny, grid.start, grid.members,
-                           ground.grid_args(), val, ext)
+                           *grid.args(), ground.grid_args(), *ground.pipes()[:2],
+                           *grid_arrays(ground.pipe_grid(FOOT.radius)), val, ext)
     np.testing.assert_array_equal(val, want_val)
     np.testing.assert_array_equal(ext, want_ext)
     assert (best >= FOOT.directions).any(1).mean() > 0.2  # sides and pipes: extremes of many

@@ -11,7 +11,7 @@ import numpy as np
 from swarmenv.sim.render import Polygon
 
 __all__ = ["FLOOR", "GROUND_NAMES", "GROUND_RGB", "HOLE", "LEFT_BAR", "PIPE", "REFLECTIVE",
-           "RIGHT_BAR", "SENSOR_BEARINGS", "GroundMap", "clip_to_disc", "code_at"]
+           "RIGHT_BAR", "SENSOR_BEARINGS", "GroundMap", "cell_of", "clip_to_disc", "code_at", "grid_arrays"]
 
 FLOOR, HOLE, REFLECTIVE, LEFT_BAR, RIGHT_BAR, PIPE = range(6)
 GROUND_NAMES = ("floor", "hole", "reflective", "left-bar", "right-bar", "pipe")
@@ -76,40 +76,33 @@ def _cell_index(rects: np.ndarray, x0: float, y0: float, side: float, nx: int,
 
 
 @numba.njit(cache=True, fastmath=False)
-def _paint(x, y, out, codes, rects, x0, y0, side, nx, ny, start, members) -> None:
-    """``out[j]``: the code of the last region in painting order holding point ``j``, for
-    the regions of its grid cell only (a point's cell lies in every holding region's range of
-    cells: the cell of a coordinate grows with it)."""
-    for j in range(x.shape[0]):
-        if not (math.isfinite(x[j]) and math.isfinite(y[j])):
-            continue
-        ix = math.floor((x[j] - x0) / side)
-        iy = math.floor((y[j] - y0) / side)
-        if not (0 <= ix < nx and 0 <= iy < ny):
-            continue  # outside every region's box
-        c = iy * nx + ix
-        for m in range(start[c], start[c + 1]):
-            k = members[m]
-            if x[j] >= rects[k, 0] and x[j] < rects[k, 2] and y[j] >= rects[k, 1] and y[j] < rects[k, 3]:
-                out[j] = codes[k]
+def cell_of(x: float, y: float, x0, y0, side, nx, ny) -> int:
+    """The grid cell holding a point, −1 outside the grid (or not a finite point)."""
+    if not (math.isfinite(x) and math.isfinite(y)) or nx == 0:
+        return -1
+    ix = math.floor((x - x0) / side)
+    iy = math.floor((y - y0) / side)
+    return iy * nx + ix if 0 <= ix < nx and 0 <= iy < ny else -1
 
 
 @numba.njit(cache=True, fastmath=False)
 def code_at(x: float, y: float, codes, rects, x0, y0, side, nx, ny, start, members, pipe_a, pipe_b,
-            pipe_radius) -> int:
+            pipe_radius, px0, py0, pside, pnx, pny, pstart, pmembers) -> int:
     """The ground code at one point, ``ground_at``'s answer (for kernels): the painted regions
-    of its cell, then the pipes' strips by ``_strip_gap``'s arithmetic."""
+    of its cell, then the strips of the pipes whose box holds its cell, by ``_strip_gap``'s
+    arithmetic."""
     code = FLOOR
-    if math.isfinite(x) and math.isfinite(y) and nx > 0:
-        ix = math.floor((x - x0) / side)
-        iy = math.floor((y - y0) / side)
-        if 0 <= ix < nx and 0 <= iy < ny:
-            c = iy * nx + ix
-            for m in range(start[c], start[c + 1]):
-                k = members[m]
-                if x >= rects[k, 0] and x < rects[k, 2] and y >= rects[k, 1] and y < rects[k, 3]:
-                    code = codes[k]
-    for q in range(pipe_a.shape[0]):
+    c = cell_of(x, y, x0, y0, side, nx, ny)
+    if c >= 0:
+        for m in range(start[c], start[c + 1]):
+            k = members[m]
+            if x >= rects[k, 0] and x < rects[k, 2] and y >= rects[k, 1] and y < rects[k, 3]:
+                code = codes[k]
+    c = cell_of(x, y, px0, py0, pside, pnx, pny)
+    if c < 0:
+        return code
+    for m in range(pstart[c], pstart[c + 1]):
+        q = pmembers[m]
         d0, d1 = pipe_b[q, 0] - pipe_a[q, 0], pipe_b[q, 1] - pipe_a[q, 1]
         t = ((x - pipe_a[q, 0]) * d0 + (y - pipe_a[q, 1]) * d1) / max(d0 * d0 + d1 * d1, 1e-18)
         if t < 0.0 or t > 1.0:
@@ -118,6 +111,14 @@ def code_at(x: float, y: float, codes, rects, x0, y0, side, nx, ny, start, membe
         if np.sqrt(r0 * r0 + r1 * r1) - pipe_radius[q] <= 0.0:
             return PIPE
     return code
+
+
+@numba.njit(cache=True, fastmath=False)
+def _paint_all(x, y, out, codes, rects, x0, y0, side, nx, ny, start, members, pipe_a, pipe_b,
+               pipe_radius, px0, py0, pside, pnx, pny, pstart, pmembers) -> None:
+    for j in range(x.shape[0]):
+        out[j] = code_at(x[j], y[j], codes, rects, x0, y0, side, nx, ny, start, members, pipe_a,
+                         pipe_b, pipe_radius, px0, py0, pside, pnx, pny, pstart, pmembers)
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -141,6 +142,13 @@ def _within(x, y, reach, out, rects, x0, y0, side, nx, ny, start, members) -> No
                 break
 
 
+def grid_arrays(grid: _Grid | None) -> tuple:
+    """A grid's arrays for a kernel; an empty grid (no cells) for none."""
+    if grid is None:
+        return 0.0, 0.0, 1.0, 0, 0, np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    return grid.args()
+
+
 class _Grid:
     """Rectangles indexed by the cells of a uniform grid over their bounding box."""
 
@@ -156,11 +164,6 @@ class _Grid:
 
     def args(self) -> tuple:
         return self.x0, self.y0, self.side, self.nx, self.ny, self.start, self.members
-
-
-_ALL_PAIRS_UP_TO = 4096
-"""Point-pipe pairs up to which :meth:`GroundMap.ground_at` measures every pair at once (the
-same answer as :meth:`GroundMap.on_pipe`, cheaper for a few robots)."""
 
 
 class GroundMap:
@@ -192,13 +195,30 @@ class GroundMap:
         """The hole regions ``[H, 4]``: where nothing but a pipe carries a robot."""
         self._grid = _Grid(self.rects) if len(self.rects) else None
         self._near_grids: dict[float, _Grid] = {}
+        self._pipe_grids: dict[float, _Grid] = {}
 
     def grid_args(self) -> tuple:
-        """What :func:`code_at` takes after the point: regions, their grid, the pipes."""
-        grid = self._grid.args() if self._grid is not None else (
-            0.0, 0.0, 1.0, 0, 0, np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int64))
-        return (self.codes, self.rects, *grid, np.ascontiguousarray(self.pipe_ends[:, 0]),
-                np.ascontiguousarray(self.pipe_ends[:, 1]), self.pipe_radius)
+        """What :func:`code_at` takes after the point: regions, their grid, the pipes and theirs."""
+        return (self.codes, self.rects, *grid_arrays(self._grid), *self.pipes(),
+                *grid_arrays(self.pipe_grid(0.0)))
+
+    def pipes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The pipes' top lines' starts ``[P, 2]``, ends ``[P, 2]`` and the pipes' radii ``[P]``."""
+        return (np.ascontiguousarray(self.pipe_ends[:, 0]), np.ascontiguousarray(self.pipe_ends[:, 1]),
+                self.pipe_radius)
+
+    def pipe_grid(self, reach: float) -> _Grid | None:
+        """The pipes' boxes grown by their radius, ``reach`` and a hair, indexed by a grid: a
+        point on a pipe's strip, or within ``reach`` of it, lies in its box (None: no pipes)."""
+        if not len(self.pipe_ends):
+            return None
+        grid = self._pipe_grids.get(reach)
+        if grid is None:
+            a, b = self.pipe_ends[:, 0], self.pipe_ends[:, 1]
+            grow = (self.pipe_radius[:, None] + reach) * (1 + 1e-9) + 1e-9
+            grid = self._pipe_grids[reach] = _Grid(np.concatenate([np.minimum(a, b) - grow,
+                                                                   np.maximum(a, b) + grow], 1))
+        return grid
 
     def near_grid(self, reach: float):
         """The holes grown by a hair more than ``reach``, indexed by a grid (:meth:`near_hole`)."""
@@ -212,18 +232,10 @@ class GroundMap:
         """Ground codes ``int8[...]`` at points ``[..., 2]``."""
         p = np.asarray(points, dtype=np.float64)
         x, y = p[..., 0], p[..., 1]
-        out = np.full(x.shape, FLOOR, dtype=np.int8)
-        if self._grid is not None:
-            flat = out.reshape(-1)
-            _paint(np.ascontiguousarray(x).reshape(-1), np.ascontiguousarray(y).reshape(-1), flat,
-                   self.codes, self.rects, *self._grid.args())
-            out = flat.reshape(x.shape)
-        if len(self.pipe_ends):
-            if x.size * len(self.pipe_ends) <= _ALL_PAIRS_UP_TO:
-                out[self.pipe_distance(p) <= 0.0] = PIPE
-            else:
-                out[self.on_pipe(p)] = PIPE
-        return out
+        flat = np.empty(x.size, dtype=np.int8)
+        _paint_all(np.ascontiguousarray(x).reshape(-1), np.ascontiguousarray(y).reshape(-1), flat,
+                   *self.grid_args())
+        return flat.reshape(x.shape)
 
     def on_pipe(self, points: np.ndarray) -> np.ndarray:
         """Whether points ``[..., 2]`` lie on a pipe's strip: ``pipe_distance(points) <= 0``,

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from swarmenv.sim.ground import HOLE, PIPE, GroundMap, clip_to_disc, code_at
+from swarmenv.sim.ground import HOLE, PIPE, GroundMap, cell_of, clip_to_disc, code_at, grid_arrays
 from swarmenv.sim.sbot import SBots
 
 __all__ = ["Falls", "FootSpec", "entity_labels", "support_depth", "unsupported"]
@@ -106,14 +106,14 @@ def _clip(ax, ay, bx, by, cx, cy, radius, radius2):
 
 @numba.njit(cache=True, fastmath=False)
 def _near_extremes(centre, u, radius, radius2, nudge, holes, hx0, hy0, hside, hnx, hny, hstart,
-                   hmembers, ground, val, ext):
+                   hmembers, ground, pipe_a, pipe_b, px0, py0, pside, pnx, pny, pstart, pmembers,
+                   val, ext):
     """Each footprint's support extreme in every direction ``u[D]``, for footprints round
     ``centre[M]`` that reach a hole: the value and the point of the first best candidate in
     :func:`_support_points`' order (rim, holes' sides, pipes), those that cannot count left
-    out. Only the holes whose grown box holds the centre (grid ``h…``) are clipped; the others'
-    sides miss the footprint."""
+    out. Only the holes and pipes whose grown box holds the centre (grids ``h…``, ``p…``) are
+    clipped; the others miss the footprint."""
     n_dirs = u.shape[0]
-    pipe_a, pipe_b = ground[-3], ground[-2]
     cand = np.empty((n_dirs + 8 * holes.shape[0] + 2 * pipe_a.shape[0], 2))
     nx = (0.0, 1.0, 0.0, -1.0)  # outward normals of a hole's bottom, right, top, left sides
     ny = (-1.0, 0.0, 1.0, 0.0)
@@ -144,7 +144,10 @@ def _near_extremes(centre, u, radius, radius2, nudge, holes, hx0, hy0, hside, hn
                         if code != HOLE and code != PIPE:
                             cand[n_ok, 0], cand[n_ok, 1] = ex, ey
                             n_ok += 1
-        for q in range(pipe_a.shape[0]):
+        c = cell_of(cx, cy, px0, py0, pside, pnx, pny)
+        lo, hi = (pstart[c], pstart[c + 1]) if c >= 0 else (0, 0)
+        for q_at in range(lo, hi):
+            q = pmembers[q_at]
             ax, ay, bx, by = pipe_a[q, 0], pipe_a[q, 1], pipe_b[q, 0], pipe_b[q, 1]
             t0, t1, meets = _clip(ax, ay, bx, by, cx, cy, radius, radius2)
             if meets:
@@ -241,8 +244,8 @@ def support_depth(pos: np.ndarray, labels: np.ndarray, ground: GroundMap,
         val_near, ext_near = np.empty((len(centre), len(u))), np.empty((len(centre), len(u), 2))
         grid = ground.near_grid(foot.radius)
         _near_extremes(centre, u, foot.radius, foot.radius ** 2, foot.nudge,
-                       ground.holes, grid.x0, grid.y0, grid.side, grid.nx, grid.ny, grid.start,
-                       grid.members, ground.grid_args(), val_near, ext_near)
+                       ground.holes, *grid.args(), ground.grid_args(), *ground.pipes()[:2],
+                       *grid_arrays(ground.pipe_grid(foot.radius)), val_near, ext_near)
         val[near], ext[near] = val_near, ext_near
     order = np.argsort(ent, kind="stable")
     starts = np.r_[0, np.cumsum(count)[:-1]]
