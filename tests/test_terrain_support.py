@@ -190,12 +190,14 @@ def test_the_compiled_support_extremes_are_those_of_every_candidate_point():
     best = v.argmax(1)
     want_val = np.take_along_axis(v, best[:, None], 1)[:, 0]
     want_ext = np.take_along_axis(pts, best[..., None], 1)
-    val, ext = np.empty_like(want_val), np.empty_like(want_ext)
-    grid = ground.near_grid(FOOT.radius)
-    support._near_extremes(centre, u, FOOT.radius, FOOT.radius ** 2, FOOT.nudge, ground.holes,
-                           *grid.args(), ground.grid_args(), *ground.pipes()[:2],
-                           *grid_arrays(ground.pipe_grid(FOOT.radius)), val, ext)
-    np.testing.assert_array_equal(val, want_val)
-    np.testing.assert_array_equal(ext, want_ext)
+    for nearest in (True, False):  # the two nearest rim samples a direction, or every one
+        val, ext = np.empty_like(want_val), np.empty_like(want_ext)
+        grid = ground.near_grid(FOOT.radius)
+        support._near_extremes(centre, u, FOOT.radius, FOOT.radius ** 2, FOOT.nudge, ground.holes,
+                               *grid.args(), ground.grid_args(), *ground.pipes()[:2],
+                               *grid_arrays(ground.pipe_grid(FOOT.radius)), nearest, val, ext)
+        np.testing.assert_array_equal(val, want_val)
+        np.testing.assert_array_equal(ext, want_ext)
+    assert support._nearest_only(centre, FOOT)
     assert (best >= FOOT.directions).any(1).mean() > 0.2  # sides and pipes: extremes of many
     assert (~ok[:, :FOOT.directions]).any(1).mean() > 0.5  # rim points over holes do not count

@@ -107,25 +107,29 @@ def _clip(ax, ay, bx, by, cx, cy, radius, radius2):
 @numba.njit(cache=True, fastmath=False)
 def _near_extremes(centre, u, radius, radius2, nudge, holes, hx0, hy0, hside, hnx, hny, hstart,
                    hmembers, ground, pipe_a, pipe_b, px0, py0, pside, pnx, pny, pstart, pmembers,
-                   val, ext):
+                   nearest_only, val, ext):
     """Each footprint's support extreme in every direction ``u[D]``, for footprints round
     ``centre[M]`` that reach a hole: the value and the point of the first best candidate in
     :func:`_support_points`' order (rim, holes' sides, pipes), those that cannot count left
     out. Only the holes and pipes whose grown box holds the centre (grids ``h…``, ``p…``) are
-    clipped; the others miss the footprint."""
+    clipped; the others miss the footprint. ``nearest_only``: the rim's samples are far enough
+    apart, beside the rounding of these coordinates, that only the two nearest a direction can
+    be its extreme."""
     n_dirs = u.shape[0]
-    cand = np.empty((n_dirs + 8 * holes.shape[0] + 2 * pipe_a.shape[0], 2))
+    cand = np.empty((8 * holes.shape[0] + 2 * pipe_a.shape[0], 2))
+    rim = np.empty((n_dirs, 2))
+    ok = np.empty(n_dirs, dtype=np.bool_)
     nx = (0.0, 1.0, 0.0, -1.0)  # outward normals of a hole's bottom, right, top, left sides
     ny = (-1.0, 0.0, 1.0, 0.0)
     for m in range(centre.shape[0]):
         cx, cy = centre[m, 0], centre[m, 1]
-        n_ok = 0
+        n_rim = 0
         for d in range(n_dirs):
-            px, py = cx + radius * u[d, 0], cy + radius * u[d, 1]
-            code = code_at(px, py, *ground)
-            if code != HOLE and code != PIPE:
-                cand[n_ok, 0], cand[n_ok, 1] = px, py
-                n_ok += 1
+            rim[d, 0], rim[d, 1] = cx + radius * u[d, 0], cy + radius * u[d, 1]
+            code = code_at(rim[d, 0], rim[d, 1], *ground)
+            ok[d] = code != HOLE and code != PIPE
+            n_rim += ok[d]
+        n_ok = 0  # the other candidates: holes' sides and pipes
         ix, iy = math.floor((cx - hx0) / hside), math.floor((cy - hy0) / hside)
         if 0 <= ix < hnx and 0 <= iy < hny:
             c = iy * hnx + ix
@@ -155,17 +159,38 @@ def _near_extremes(centre, u, radius, radius2, nudge, holes, hx0, hy0, hside, hn
                     cand[n_ok, 0], cand[n_ok, 1] = ax + t * (bx - ax), ay + t * (by - ay)
                     n_ok += 1
         for d in range(n_dirs):
-            if n_ok == 0:  # argmax over nothing but -inf: the first candidate, the first rim point
+            if n_ok == 0 and n_rim == 0:  # argmax over nothing but -inf: the first rim point
                 val[m, d] = -np.inf
-                ext[m, d, 0], ext[m, d, 1] = cx + radius * u[0, 0], cy + radius * u[0, 1]
+                ext[m, d, 0], ext[m, d, 1] = rim[0, 0], rim[0, 1]
                 continue
-            best, at = -np.inf, 0
+            # Of the rim points that count, only the nearest to direction d on either side can
+            # be its extreme: any farther one lies lower by at least radius·(1 − cos(2π/D)), far
+            # beyond rounding. The two are taken in index order, the other candidates after them,
+            # and a later one wins only when strictly higher: the first best of them all.
+            best, best_x, best_y = -np.inf, 0.0, 0.0
+            found = False
+            if n_rim and nearest_only:
+                for j in range(n_dirs // 2 + 1):
+                    k0, k1 = (d - j) % n_dirs, (d + j) % n_dirs
+                    if ok[k0] or ok[k1]:
+                        break
+                for k in (min(k0, k1), max(k0, k1)):
+                    if ok[k]:
+                        v = rim[k, 0] * u[d, 0] + rim[k, 1] * u[d, 1]
+                        if not found or v > best:
+                            best, best_x, best_y, found = v, rim[k, 0], rim[k, 1], True
+            elif n_rim:
+                for k in range(n_dirs):
+                    if ok[k]:
+                        v = rim[k, 0] * u[d, 0] + rim[k, 1] * u[d, 1]
+                        if not found or v > best:
+                            best, best_x, best_y, found = v, rim[k, 0], rim[k, 1], True
             for j in range(n_ok):
                 v = cand[j, 0] * u[d, 0] + cand[j, 1] * u[d, 1]
-                if j == 0 or v > best:
-                    best, at = v, j
+                if not found or v > best:
+                    best, best_x, best_y, found = v, cand[j, 0], cand[j, 1], True
             val[m, d] = best
-            ext[m, d, 0], ext[m, d, 1] = cand[at, 0], cand[at, 1]
+            ext[m, d, 0], ext[m, d, 1] = best_x, best_y
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -212,6 +237,13 @@ def _hull_depths(order, starts, count, val, ext, com, depth):
         depth[e] = best if edge and finite else -np.inf
 
 
+def _nearest_only(centre: np.ndarray, foot: FootSpec) -> bool:
+    """Whether neighbouring rim samples' heights differ (radius·(1 − cos(2π/D))) by far more than
+    the rounding of a height at these coordinates."""
+    gap = foot.radius * (1 - math.cos(2 * math.pi / foot.directions))
+    return bool(gap > 1e-9 * (1.0 + float(np.abs(centre).max(initial=0.0))))
+
+
 def support_depth(pos: np.ndarray, labels: np.ndarray, ground: GroundMap,
                   foot: FootSpec = FootSpec()) -> np.ndarray:
     """How far ``[B, R]`` each robot's entity has its centre of mass inside its support
@@ -245,7 +277,8 @@ def support_depth(pos: np.ndarray, labels: np.ndarray, ground: GroundMap,
         grid = ground.near_grid(foot.radius)
         _near_extremes(centre, u, foot.radius, foot.radius ** 2, foot.nudge,
                        ground.holes, *grid.args(), ground.grid_args(), *ground.pipes()[:2],
-                       *grid_arrays(ground.pipe_grid(foot.radius)), val_near, ext_near)
+                       *grid_arrays(ground.pipe_grid(foot.radius)), _nearest_only(centre, foot),
+                       val_near, ext_near)
         val[near], ext[near] = val_near, ext_near
     order = np.argsort(ent, kind="stable")
     starts = np.r_[0, np.cumsum(count)[:-1]]
