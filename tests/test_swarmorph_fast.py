@@ -76,3 +76,64 @@ def test_the_views_read_and_write_the_store():
     assert robot.flags == {"hole-detected"} and robot.rule_id == 0  # the robot's own state stays
     robot.flags.clear()
     assert robot.flags == set() and len(robot.flags) == 0
+
+
+def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched():
+    """Random free robots in every walk state, on random readings: each step the kernel takes
+    gives Python's action and state; the rest it leaves as they were, for Python."""
+    from swarmenv.sim.ground import LEFT_BAR, RIGHT_BAR
+    from swarmenv.swarmorph import parse
+    from swarmenv.swarmorph import state as S
+
+    n = 400
+    env = swarmenv.batched_env(ARENAS["scalable"], robots=n, lifetime=10)
+    cfg = env.config
+    rng = np.random.default_rng(12)
+    scripts = [parse("Phototaxis();") if i % 3 else parse("RandomWalk();") for i in range(n)]
+    ctl = ScriptController(cfg, scripts, seed=3)
+    ctl.reset(1)
+    st = ctl.store
+    modes = [S.MODES.index(m) for m in ("go", "edge", "hole", "wait", "entity", "object")]
+    st.ints[..., S.W_MODE] = rng.choice(modes, (1, n))
+    st.ints[..., S.W_PHASE] = rng.choice([S.PHASES.index(p) for p in ("turn", "seek", "measure",
+                                                                        "back", "face")], (1, n))
+    st.ints[..., S.W_CODE] = rng.choice([LEFT_BAR, RIGHT_BAR], (1, n))
+    st.ints[..., S.W_FLAG] = rng.integers(1, len(S.WAIT_FLAGS), (1, n))
+    for field in (S.FRESH, S.W_OVER_HOLE, S.W_SET_OFF, S.W_ARMED, S.GRIPPER):
+        st.ints[..., field] = rng.random((1, n)) < 0.5
+    st.floats[..., S.W_SIDE] = rng.choice([-1.0, 1.0], (1, n))
+    for field in (S.W_DIST, S.W_GOAL, S.W_SEEN):
+        st.floats[..., field] = rng.uniform(-0.1, 0.3, (1, n))
+    for field, top in ((S.W_WAITED, 35.0), (S.W_PAUSED, 35.0), (S.W_TIME, 70.0), (S.LEG, 3.0)):
+        st.floats[..., field] = rng.uniform(-1.0, top, (1, n))
+    for field in (S.W_CALM, S.W_IGNORE, S.SHY, S.TURN, S.W_TURN):
+        st.floats[..., field] = np.where(rng.random((1, n)) < 0.5, 0.0, rng.uniform(-1.0, 1.0, (1, n)))
+    st.ground[:] = rng.random(st.ground.shape) < 0.5
+    obs = np.zeros((1, n, cfg.obs_size))
+    obs[..., 0:4] = rng.choice([0, 0, 0, 1, 2, 3, 4, 5], (1, n, 4))  # ground codes, floor most
+    light = rng.uniform(-np.pi, np.pi, (1, n))
+    obs[..., 4], obs[..., 5] = np.cos(light), np.sin(light)
+    obs[..., 6:14] = np.where(rng.random((1, n, 8)) < 0.7, 0.0, rng.random((1, n, 8)))
+    k = cfg.camera_seen
+    cam = obs[..., 14:14 + 4 * k].reshape(1, n, k, 4)
+    cam[..., 0] = rng.random((1, n, k)) < 0.1
+    cam[..., 1] = cam[..., 0] * rng.uniform(0.06, 0.6, (1, n, k))
+    cam[..., 2] = cam[..., 0] * rng.uniform(-np.pi, np.pi, (1, n, k))
+    cam[..., 3] = cam[..., 0] * rng.choice([1, 3, 3, 3, 2], (1, n, k))  # green rarely
+    obs[..., 19 + 4 * k] = rng.random((1, n)) < 0.2  # an object ahead
+    before = {a: getattr(st, a).copy() for a in ("floats", "ints", "leds", "ground")}
+    fast = np.zeros((1, n, 14))
+    fast[..., 11:13] = -1.0
+    handled = ctl._compiled_steps(obs, fast)[0]
+    after = {a: getattr(st, a).copy() for a in before}
+    for a, v in before.items():
+        getattr(st, a)[:] = v
+    slow = np.array([ctl._step(ctl.robots[0][i], obs[0, i], ctl.rngs[0], 0) for i in range(n)])
+    assert 0.3 < handled.mean() < 0.95  # both ways, often
+    np.testing.assert_array_equal(fast[0, handled], slow[handled])
+    for a in before:
+        np.testing.assert_array_equal(after[a][0, handled], getattr(st, a)[0, handled])
+        np.testing.assert_array_equal(after[a][0, ~handled], before[a][0, ~handled])
+    mode = before["ints"][0, :, S.W_MODE]
+    for m in ("go", "edge", "hole", "wait", "entity"):  # every mode the kernel takes is exercised
+        assert handled[mode == S.MODES.index(m)].any(), m

@@ -28,6 +28,8 @@ OP_OTHER, OP_PHOTOTAXIS, OP_RANDOM_WALK = 0, 1, 2
 
 RED, GREEN, BLUE = 1, 2, 3
 FRONT, BACK, LEFT, RIGHT = range(4)
+SENSOR_AT = (0.0, math.pi, math.pi / 2, -math.pi / 2)  # the ground sensors' bearings
+TRAIL = (BACK, FRONT, RIGHT, LEFT)  # the sensor opposite each
 GO, EDGE, OBJECT, WAIT, ENTITY, HOLE_MODE = (S.MODES.index(m) for m in
                                              ("go", "edge", "object", "wait", "entity", "hole"))
 P_NONE, P_TURN, P_SEEK, P_MEASURE, P_BACK, P_FACE = (S.PHASES.index(p) for p in
@@ -39,7 +41,7 @@ CUE_FLAG = (S.WAIT_FLAGS.index("left-bridge-cue-detected"),
 # the numbers the kernel needs, in one float array
 (K_DT, K_MAX_SPEED, K_WHEEL_BASE, K_CRUISE, K_EDGE_SPEED, K_EDGE_TILT, K_BAR_EXIT, K_SENSOR_REACH,
  K_PAIR_SHIFT, K_FACE_TOL, K_TURN_RATE, K_BESIDE, K_YIELD_RANGE, K_YIELD_TIME, K_BLOCKED,
- K_OBJECT_AT) = range(16)
+ K_OBJECT_AT, K_ENTITY_LIMIT) = range(17)
 
 
 def params(dt: float, bot, behaviour, object_at: int) -> np.ndarray:
@@ -48,7 +50,8 @@ def params(dt: float, bot, behaviour, object_at: int) -> np.ndarray:
     p = behaviour
     return np.array([dt, bot.max_speed, bot.wheel_base, bot.cruise_speed, p.edge_speed, p.edge_tilt,
                      p.bar_exit, p.sensor_reach, p.pair_shift, p.face_tolerance, p.turn_rate,
-                     p.beside_range, p.yield_range, p.yield_time, p.blocked, object_at])
+                     p.beside_range, p.yield_range, p.yield_time, p.blocked, object_at,
+                     p.entity_limit])
 
 
 @numba.njit(cache=True, inline="always")
@@ -88,6 +91,40 @@ def _still(act) -> None:
     act[0] = 0.0
     act[1] = 0.0
     act[13] = 0.0
+
+
+@numba.njit(cache=True, inline="always")
+def _glide(act, speed: float, bearing: float, k) -> None:
+    act[0] = act[1] = _clip(speed / k[K_MAX_SPEED], -1.0, 1.0)
+    act[13] = _wrap(bearing)
+
+
+@numba.njit(cache=True)
+def _glide_clear(o, act, way: float, speed: float, k) -> bool:
+    """``OnTerrain._glide_clear``: glide toward ``way`` unless the proximity cones that way see
+    something (then stand still); True when it glides."""
+    sector = round(way / (math.pi / 4)) % 8
+    if max(o[6 + sector], o[6 + (sector + 1) % 8], o[6 + (sector - 1) % 8]) > k[K_BLOCKED]:
+        return False
+    _glide(act, speed, way, k)
+    return True
+
+
+@numba.njit(cache=True)
+def _band_end(ground, g, way: float, moving: bool) -> bool:
+    """``OnTerrain._band_end`` over a walk's ground memory (floor 0:4, then reflective 4:8)."""
+    lead, least = 0, abs(_wrap(way - SENSOR_AT[0]))
+    for s in range(1, 4):
+        gap = abs(_wrap(way - SENSOR_AT[s]))
+        if gap < least:
+            lead, least = s, gap
+    trail = TRAIL[lead]
+    done = moving and ground[4 + lead] and g[lead] == FLOOR and g[trail] == REFLECTIVE
+    for s in range(4):
+        ground[4 + s] = ground[4 + s] or (ground[s] and g[s] == REFLECTIVE)
+    for s in range(4):
+        ground[s] = ground[s] or g[s] == FLOOR
+    return done
 
 
 @numba.njit(cache=True, inline="always")
@@ -215,14 +252,8 @@ def _free(o, g, walk: bool, cam, lx, lb, f, n, leds, ground, act, k) -> bool:
     _still(act)
     light = math.atan2(o[5], o[4])
     band = False
-    if not walk:  # OnTerrain._band_end, at bearing 0: the front sensor leads, the back trails
-        moving = abs(light) < math.pi / 4
-        band = moving and ground[4 + FRONT] and g[FRONT] == FLOOR and g[BACK] == REFLECTIVE
-        for s in range(4):
-            ground[4 + s] = ground[4 + s] or (ground[s] and g[s] == REFLECTIVE)
-        for s in range(4):
-            ground[s] = ground[s] or g[s] == FLOOR
-        band = band and not n[S.W_OVER_HOLE]
+    if not walk:
+        band = _band_end(ground, g, 0.0, abs(light) < math.pi / 4) and not n[S.W_OVER_HOLE]
     for j in range(cam.shape[0]):
         if cam[j, 0] > 0 and cam[j, 3] == GREEN:
             return False  # conn-slot-detected: the behaviour ends
@@ -273,8 +304,19 @@ def _go(o, g, walk: bool, light: float, band: bool, f, n, act, k) -> bool:
             return True
         n[S.W_MODE] = HOLE_MODE
         return True
-    if walk and shiny:
-        return False
+    if walk and shiny:  # keep off reflective floor, as off an obstacle
+        f[S.LEG] = 0.0
+        away = _wrap(light + math.pi)
+        if _is_shiny(g[BACK]) and _glide_clear(o, act, away, k[K_CRUISE], k):
+            return True  # on it: get off it, away from the light
+        if not f[S.W_TURN]:  # turn toward the freer side, and keep turning that way until off it
+            crowd = (o[11] + o[12] + o[13]) - (o[7] + o[8] + o[9])  # right − left
+            if crowd:
+                f[S.W_TURN] = 1.0 if crowd > 0 else -1.0
+            else:
+                f[S.W_TURN] = -1.0 if _is_shiny(g[LEFT]) else 1.0
+        _wheels(act, 0.0, 2.0 * f[S.W_TURN], k)
+        return True
     f[S.W_TURN] = 0.0
     if band:
         return False
@@ -304,6 +346,28 @@ def _go(o, g, walk: bool, light: float, band: bool, f, n, act, k) -> bool:
         return False  # a new leg draws from the world's generator: Python's
     f[S.LEG] -= dt
     _wheels(act, k[K_CRUISE], 0.0, k)
+    return True
+
+
+@numba.njit(cache=True)
+def _entity(o, g, f, n, leds, ground, act, k) -> bool:
+    """``OnTerrain._entity`` for a robot that grips none and that none grips (its entity came
+    apart over a hole): on toward the light until the hole is crossed; False where it ends."""
+    n[S.W_MODE] = ENTITY
+    _still(act)
+    n[S.W_SET_OFF] = 1
+    for s in range(8):
+        leds[s] = BLUE
+    f[S.W_TIME] += k[K_DT]
+    light = math.atan2(o[5], o[4])
+    band = _band_end(ground, g, light, True) and not n[S.W_OVER_HOLE]
+    clear = not (_is_drop(g[0]) or _is_drop(g[1]) or _is_drop(g[2]) or _is_drop(g[3]))
+    crossed = n[S.W_OVER_HOLE] and clear
+    if crossed or band:
+        return False
+    if f[S.W_TIME] > k[K_ENTITY_LIMIT] and clear:
+        return False
+    _glide(act, k[K_CRUISE], light, k)
     return True
 
 
@@ -347,13 +411,15 @@ def free_walks(obs, floats, ints, leds, ground, inbox, lx, lb, cam_at: int, k_se
             walk = op == OP_RANDOM_WALK
             if not walk and _is_drop(g[FRONT]):
                 n[S.W_OVER_HOLE] = 1
-            if not walk and n[S.W_MODE] == ENTITY:
-                if n[S.W_OVER_HOLE]:
-                    continue
-                n[S.W_MODE], n[S.W_SET_OFF] = GO, 0
             cam = o[cam_at:cam_at + 4 * k_seen].reshape(k_seen, 4)
-            if not _free(o, g, walk, cam, lx[b, i], lb[b, i], f, n, row_leds, row_ground, act, k):
-                continue
+            if not walk and n[S.W_MODE] == ENTITY and n[S.W_OVER_HOLE]:
+                if not _entity(o, g, f, n, row_leds, row_ground, act, k):
+                    continue
+            else:
+                if not walk and n[S.W_MODE] == ENTITY:
+                    n[S.W_MODE], n[S.W_SET_OFF] = GO, 0  # it came apart before any hole: on alone
+                if not _free(o, g, walk, cam, lx[b, i], lb[b, i], f, n, row_leds, row_ground, act, k):
+                    continue
             act[2] = 1.0 if n[S.GRIPPER] else 0.0
             for s in range(8):
                 act[3 + s] = row_leds[s]
