@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from swarmenv.sim.ground import HOLE, PIPE, GroundMap, cell_of, clip_to_disc, code_at, grid_arrays
+from swarmenv.sim.ground import FLOOR, HOLE, PIPE, GroundMap, cell_of, clip_to_disc, grid_arrays
 from swarmenv.sim.sbot import SBots
 
 __all__ = ["Falls", "FootSpec", "entity_labels", "support_depth", "unsupported"]
@@ -105,6 +105,57 @@ def _clip(ax, ay, bx, by, cx, cy, radius, radius2):
 
 
 @numba.njit(cache=True, fastmath=False)
+def _gather(cx, cy, reach, x0, y0, side, nx, ny, start, members, out) -> int:
+    """The members, once each and in ascending order, of the grid cells that the box of
+    ``reach`` round (cx, cy) meets, into ``out``; how many."""
+    if nx == 0:
+        return 0
+    n = 0
+    ix0 = min(max(math.floor((cx - reach - x0) / side), 0), nx - 1)
+    ix1 = min(max(math.floor((cx + reach - x0) / side), 0), nx - 1)
+    iy0 = min(max(math.floor((cy - reach - y0) / side), 0), ny - 1)
+    iy1 = min(max(math.floor((cy + reach - y0) / side), 0), ny - 1)
+    for iy in range(iy0, iy1 + 1):
+        for ix in range(ix0, ix1 + 1):
+            c = iy * nx + ix
+            for m in range(start[c], start[c + 1]):
+                k = members[m]
+                at = n  # insertion into the sorted list, skipping one already there
+                while at > 0 and out[at - 1] > k:
+                    at -= 1
+                if at > 0 and out[at - 1] == k:
+                    continue
+                for j in range(n, at, -1):
+                    out[j] = out[j - 1]
+                out[at] = k
+                n += 1
+    return n
+
+
+@numba.njit(cache=True, fastmath=False)
+def _stands(x, y, regs, n_regs, codes, rects, pips, n_pips, pipe_a, pipe_b, pipe_radius) -> bool:
+    """Whether the ground carries a robot at (x, y) (no hole, no pipe's strip), from the
+    regions and pipes gathered round it: :func:`~swarmenv.sim.ground.code_at`'s arithmetic."""
+    code = FLOOR
+    for j in range(n_regs):
+        k = regs[j]
+        if x >= rects[k, 0] and x < rects[k, 2] and y >= rects[k, 1] and y < rects[k, 3]:
+            code = codes[k]  # the last region painted over the point
+    if code == HOLE:
+        return False
+    for j in range(n_pips):
+        q = pips[j]
+        d0, d1 = pipe_b[q, 0] - pipe_a[q, 0], pipe_b[q, 1] - pipe_a[q, 1]
+        t = ((x - pipe_a[q, 0]) * d0 + (y - pipe_a[q, 1]) * d1) / max(d0 * d0 + d1 * d1, 1e-18)
+        if t < 0.0 or t > 1.0:
+            continue
+        r0, r1 = x - (pipe_a[q, 0] + t * d0), y - (pipe_a[q, 1] + t * d1)
+        if np.sqrt(r0 * r0 + r1 * r1) - pipe_radius[q] <= 0.0:
+            return False
+    return True
+
+
+@numba.njit(cache=True, fastmath=False)
 def _near_extremes(centre, u, radius, radius2, nudge, holes, hx0, hy0, hside, hnx, hny, hstart,
                    hmembers, ground, pipe_a, pipe_b, px0, py0, pside, pnx, pny, pstart, pmembers,
                    nearest_only, val, ext):
@@ -119,15 +170,24 @@ def _near_extremes(centre, u, radius, radius2, nudge, holes, hx0, hy0, hside, hn
     cand = np.empty((8 * holes.shape[0] + 2 * pipe_a.shape[0], 2))
     rim = np.empty((n_dirs, 2))
     ok = np.empty(n_dirs, dtype=np.bool_)
+    codes, rects, x0_, y0_, side_, nx_, ny_, start_, members_ = ground[:9]
+    pipe_radius, qx0, qy0, qside, qnx, qny, qstart, qmembers = ground[11:]
+    regs = np.empty(rects.shape[0], dtype=np.int64)
+    pips = np.empty(pipe_a.shape[0], dtype=np.int64)
+    reach = radius * (1 + 1e-6) + 2 * nudge + 1e-9  # every point read lies this near the centre
     nx = (0.0, 1.0, 0.0, -1.0)  # outward normals of a hole's bottom, right, top, left sides
     ny = (-1.0, 0.0, 1.0, 0.0)
     for m in range(centre.shape[0]):
         cx, cy = centre[m, 0], centre[m, 1]
+        # the regions and pipes of the cells the footprint's box meets: every one that holds a
+        # point read below, so the ground there is what code_at reads
+        n_regs = _gather(cx, cy, reach, x0_, y0_, side_, nx_, ny_, start_, members_, regs)
+        n_pips = _gather(cx, cy, reach, qx0, qy0, qside, qnx, qny, qstart, qmembers, pips)
         n_rim = 0
         for d in range(n_dirs):
             rim[d, 0], rim[d, 1] = cx + radius * u[d, 0], cy + radius * u[d, 1]
-            code = code_at(rim[d, 0], rim[d, 1], *ground)
-            ok[d] = code != HOLE and code != PIPE
+            ok[d] = _stands(rim[d, 0], rim[d, 1], regs, n_regs, codes, rects, pips, n_pips, pipe_a,
+                            pipe_b, pipe_radius)
             n_rim += ok[d]
         n_ok = 0  # the other candidates: holes' sides and pipes
         ix, iy = math.floor((cx - hx0) / hside), math.floor((cy - hy0) / hside)
@@ -144,8 +204,8 @@ def _near_extremes(centre, u, radius, radius2, nudge, holes, hx0, hy0, hside, hn
                         continue
                     for t in (t0, t1):
                         ex, ey = ax + t * (bx - ax), ay + t * (by - ay)
-                        code = code_at(ex + nudge * nx[e], ey + nudge * ny[e], *ground)
-                        if code != HOLE and code != PIPE:
+                        if _stands(ex + nudge * nx[e], ey + nudge * ny[e], regs, n_regs, codes,
+                                   rects, pips, n_pips, pipe_a, pipe_b, pipe_radius):
                             cand[n_ok, 0], cand[n_ok, 1] = ex, ey
                             n_ok += 1
         c = cell_of(cx, cy, px0, py0, pside, pnx, pny)
