@@ -177,11 +177,11 @@ class RobotView:
 
     __slots__ = (
         "_b",
+        "_code",
         "_f",
         "_i",
         "_n",
         "_store",
-        "code",
         "flags",
         "inbox",
         "leds",
@@ -190,7 +190,6 @@ class RobotView:
         "received",
         "ts",
     )
-    pc = _Int(PC)
     fresh = _Bool(FRESH)
     """The current instruction has not run yet."""
     timer = _Float(TIMER)
@@ -208,15 +207,35 @@ class RobotView:
     """Terrain: seconds left ignoring objects (it left a shovel that did not grow)."""
 
     def __init__(self, store: RobotStore, b: int, i: int, program: Program, code: list[tuple]) -> None:
+        self._f, self._n = store.floats[b, i], store.ints[b, i]
         self.program, self.code = program, code
         self.queue: list[int] = []  # symbols of the message being sent
         self.inbox: list[int] = []  # symbols from the robot I grip, this connection
         self.received: Program | None = None
         self._store, self._b, self._i = store, b, i
-        self._f, self._n = store.floats[b, i], store.ints[b, i]
         self.leds = store.leds[b, i]
         self.flags = FlagSet(self._n)
         self.ts = WalkView(self._f, self._n, store.ground[b, i])
+
+    @property
+    def pc(self) -> int:
+        """The program counter: the index in ``code`` of the instruction it runs."""
+        return int(self._n[PC])
+
+    @pc.setter
+    def pc(self, value: int) -> None:
+        # what the instruction there is, the compiled steps learn again from Python's next step
+        self._n[PC], self._n[OP] = value, 0
+
+    @property
+    def code(self) -> list[tuple]:
+        """The compiled program it runs (``interpreter.compile_program``)."""
+        return self._code
+
+    @code.setter
+    def code(self, value: list[tuple]) -> None:
+        self._code = value
+        self._n[OP] = 0
 
     @property
     def rule_id(self) -> int | None:
