@@ -76,6 +76,12 @@ def test_the_views_read_and_write_the_store():
     assert robot.flags == {"hole-detected"} and robot.rule_id == 0  # the robot's own state stays
     robot.flags.clear()
     assert robot.flags == set() and len(robot.flags) == 0
+    store.ints[1, 2, OP] = OP_PHOTOTAXIS
+    robot.pc = 3  # moved by hand: the kernel leaves it to Python until Python has stepped it
+    assert robot.pc == 3 and store.ints[1, 2, OP] == OP_OTHER
+    store.ints[1, 2, OP] = OP_PHOTOTAXIS
+    robot.code = [("jump", 0)]
+    assert store.ints[1, 2, OP] == OP_OTHER
 
 
 def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched():
