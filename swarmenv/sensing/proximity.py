@@ -83,6 +83,22 @@ def _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading, c
           dc - rc, math.atan2(my, mx) - heading, radius, rr)
 
 
+@numba.njit(cache=True, fastmath=False, inline="always")
+def _fold_cells(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading, centres, skip,
+                rc, rr, radius, side, nx, ny, start, members) -> None:
+    """Fold in the discs (``centres[K, 2]``, radius ``rc``, read up to ``rr``) of the grid cells
+    round (px, py), all but disc ``skip``."""
+    ix, iy = _cell(px, side, nx), _cell(py, side, ny)
+    for cy_ in range(max(iy - 1, 0), min(iy + 2, ny)):
+        for cx_ in range(max(ix - 1, 0), min(ix + 2, nx)):
+            c = cy_ * nx + cx_
+            for m in range(start[c], start[c + 1]):
+                j = members[m]
+                if j != skip:
+                    _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading,
+                           centres[j, 0], centres[j, 1], rc, rr, radius)
+
+
 @numba.njit(cache=True, fastmath=False)
 def _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
            circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
@@ -106,29 +122,17 @@ def _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, c
         ray_y[s] = math.sin(heading + s * w - half_w)
     n_circles = circles.shape[1]
     if nx > 0:  # the robots of the 3 × 3 cells round mine; farther ones are out of reach
-        ix, iy = _cell(px, side, nx), _cell(py, side, ny)
-        for cy_ in range(max(iy - 1, 0), min(iy + 2, ny)):
-            for cx_ in range(max(ix - 1, 0), min(ix + 2, nx)):
-                c = cy_ * nx + cx_
-                for m in range(start[b, c], start[b, c + 1]):
-                    j = members[b, m]
-                    if j != i:
-                        _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading,
-                               xy[b, j, 0], xy[b, j, 1], radius, reach, radius)
+        _fold_cells(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading, xy[b], i,
+                    radius, reach, radius, side, nx, ny, start[b], members[b])
     else:
         for j in range(n_robots):
             if j != i and present[b, j]:
                 _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading,
                        xy[b, j, 0], xy[b, j, 1], radius, reach, radius)
     if nx > 0:  # the circles of the 3 × 3 cells of their own grid round mine
-        ix, iy = _cell(px, c_side, c_nx), _cell(py, c_side, c_ny)
-        for cy_ in range(max(iy - 1, 0), min(iy + 2, c_ny)):
-            for cx_ in range(max(ix - 1, 0), min(ix + 2, c_nx)):
-                c = cy_ * c_nx + cx_
-                for m in range(c_start[b, c], c_start[b, c + 1]):
-                    j = c_members[b, m]
-                    _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading,
-                           circles[b, j, 0], circles[b, j, 1], circle_radius, circle_reach, radius)
+        _fold_cells(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading, circles[b],
+                    -1, circle_radius, circle_reach, radius, c_side, c_nx, c_ny, c_start[b],
+                    c_members[b])
     else:
         for j in range(n_circles):
             _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading,

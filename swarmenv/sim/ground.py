@@ -11,7 +11,8 @@ import numpy as np
 from swarmenv.sim.render import Polygon
 
 __all__ = ["FLOOR", "GROUND_NAMES", "GROUND_RGB", "HOLE", "LEFT_BAR", "PIPE", "REFLECTIVE",
-           "RIGHT_BAR", "SENSOR_BEARINGS", "GroundMap", "cell_of", "clip_to_disc", "code_at", "grid_arrays"]
+           "RIGHT_BAR", "SENSOR_BEARINGS", "GroundMap", "cell_of", "clip_to_disc", "code_at", "grid_arrays",
+           "on_strip"]
 
 FLOOR, HOLE, REFLECTIVE, LEFT_BAR, RIGHT_BAR, PIPE = range(6)
 GROUND_NAMES = ("floor", "hole", "reflective", "left-bar", "right-bar", "pipe")
@@ -102,15 +103,20 @@ def code_at(x: float, y: float, codes, rects, x0, y0, side, nx, ny, start, membe
     if c < 0:
         return code
     for m in range(pstart[c], pstart[c + 1]):
-        q = pmembers[m]
-        d0, d1 = pipe_b[q, 0] - pipe_a[q, 0], pipe_b[q, 1] - pipe_a[q, 1]
-        t = ((x - pipe_a[q, 0]) * d0 + (y - pipe_a[q, 1]) * d1) / max(d0 * d0 + d1 * d1, 1e-18)
-        if t < 0.0 or t > 1.0:
-            continue
-        r0, r1 = x - (pipe_a[q, 0] + t * d0), y - (pipe_a[q, 1] + t * d1)
-        if np.sqrt(r0 * r0 + r1 * r1) - pipe_radius[q] <= 0.0:
+        if on_strip(x, y, pmembers[m], pipe_a, pipe_b, pipe_radius):
             return PIPE
     return code
+
+
+@numba.njit(cache=True, fastmath=False, inline="always")
+def on_strip(x: float, y: float, q: int, pipe_a, pipe_b, pipe_radius) -> bool:
+    """Whether (x, y) lies on pipe ``q``'s strip: ``_strip_gap``'s arithmetic, at most 0."""
+    d0, d1 = pipe_b[q, 0] - pipe_a[q, 0], pipe_b[q, 1] - pipe_a[q, 1]
+    t = ((x - pipe_a[q, 0]) * d0 + (y - pipe_a[q, 1]) * d1) / max(d0 * d0 + d1 * d1, 1e-18)
+    if t < 0.0 or t > 1.0:
+        return False
+    r0, r1 = x - (pipe_a[q, 0] + t * d0), y - (pipe_a[q, 1] + t * d1)
+    return np.sqrt(r0 * r0 + r1 * r1) - pipe_radius[q] <= 0.0
 
 
 @numba.njit(cache=True, fastmath=False)

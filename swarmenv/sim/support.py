@@ -21,7 +21,16 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from swarmenv.sim.ground import FLOOR, HOLE, PIPE, GroundMap, cell_of, clip_to_disc, grid_arrays
+from swarmenv.sim.ground import (
+    FLOOR,
+    HOLE,
+    PIPE,
+    GroundMap,
+    cell_of,
+    clip_to_disc,
+    grid_arrays,
+    on_strip,
+)
 from swarmenv.sim.sbot import SBots
 
 __all__ = ["Falls", "FootSpec", "entity_labels", "support_depth", "unsupported"]
@@ -144,13 +153,7 @@ def _stands(x, y, regs, n_regs, codes, rects, pips, n_pips, pipe_a, pipe_b, pipe
     if code == HOLE:
         return False
     for j in range(n_pips):
-        q = pips[j]
-        d0, d1 = pipe_b[q, 0] - pipe_a[q, 0], pipe_b[q, 1] - pipe_a[q, 1]
-        t = ((x - pipe_a[q, 0]) * d0 + (y - pipe_a[q, 1]) * d1) / max(d0 * d0 + d1 * d1, 1e-18)
-        if t < 0.0 or t > 1.0:
-            continue
-        r0, r1 = x - (pipe_a[q, 0] + t * d0), y - (pipe_a[q, 1] + t * d1)
-        if np.sqrt(r0 * r0 + r1 * r1) - pipe_radius[q] <= 0.0:
+        if on_strip(x, y, pips[j], pipe_a, pipe_b, pipe_radius):
             return False
     return True
 
