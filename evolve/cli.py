@@ -23,7 +23,8 @@ def _run_parser() -> argparse.ArgumentParser:
                                             "Other commands: " + ", ".join(_COMMANDS[1:]))
     p.add_argument("--task", default="level3", help=f"one of {', '.join(TASKS)}")
     p.add_argument("--morphology", default="3", help="1-5 or a name such as sectors-3-r20")
-    p.add_argument("--generations", type=int, default=None, help="default 100; with --resume, "
+    p.add_argument("--generations", type=int, default=None,
+                   help=f"default {EvolveConfig.generations} (the paper's: 100); with --resume, "
                    "extends the run")
     p.add_argument("--population", type=int, default=150)
     p.add_argument("--lifetimes", type=int, default=5, help="lifetimes per genome a generation")
@@ -94,7 +95,8 @@ def _cmd_run(argv: list[str]) -> int:
                      progress=not args.quiet, workers=args.workers, backend=args.backend)
     else:
         config = EvolveConfig(task=args.task, morphology=args.morphology,
-                              generations=100 if args.generations is None else args.generations,
+                              generations=(EvolveConfig.generations if args.generations is None
+                                           else args.generations),
                               population=args.population,
                               lifetimes=args.lifetimes, steps=args.steps, robots=args.robots,
                               layouts=args.layouts,
@@ -216,7 +218,8 @@ def _cmd_sweep(argv: list[str]) -> int:
     p.add_argument("--morphologies", default="1,2,3,4,5")
     p.add_argument("--seeds", default="0", help="e.g. 0-4 or 0,2,5")
     p.add_argument("--out", required=True, help="the sweep directory")
-    p.add_argument("--generations", type=int, default=None, help="default 100")
+    p.add_argument("--generations", type=int, default=None,
+                   help=f"default {EvolveConfig.generations}")
     p.add_argument("--population", type=int, default=None, help="default 150")
     p.add_argument("--lifetimes", type=int, default=None, help="default 5")
     p.add_argument("--steps", type=int, default=None, help="default: the task's")

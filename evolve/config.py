@@ -45,8 +45,8 @@ class EvolveConfig:
     """Construction preset: level1, level2, level3 or watson."""
     morphology: str = "3"
     """Morphology evolved on: 1-5 or a catalogue name (5 co-evolves the sensors)."""
-    generations: int = 100
-    """Generations to evolve."""
+    generations: int = 40
+    """Generations to evolve (the paper's 100 do no better on new layouts: experiments/RESULTS.md)."""
     population: int = 150
     """Genomes per generation (overrides the neat config's pop_size)."""
     lifetimes: int = 5
