@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from swarmenv.sim.ground import HOLE, GroundMap
+from swarmenv.sim.ground import HOLE, PIPE, GroundMap, clip_to_disc
 from swarmenv.sim.groups import line, pair, poses
 from swarmenv.sim.sbot import SBotSpec
 from swarmenv.sim.support import FootSpec, entity_labels, support_depth, unsupported
@@ -167,10 +167,33 @@ def test_the_support_depth_matches_a_brute_force_hull_near_holes_corners_and_pip
         assert got == pytest.approx(want, abs=1.5e-3) or (want < 0 and got < 0), (seed, got, want)
 
 
+def _support_points(ground: GroundMap, centre: np.ndarray, foot: FootSpec,
+                    u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points ``[M, C, 2]`` whose convex hull is the support of footprints round
+    ``centre[M, 2]`` that reach a hole, and which of them count ``[M, C]``: the rim over
+    ground, the holes' sides inside the footprint on their floor side, the pipes' top lines
+    inside it."""
+    rim = centre[:, None] + foot.radius * u[None]                         # [M, D, 2]
+    code = ground.ground_at(rim)
+    parts, ok = [rim], [(code != HOLE) & (code != PIPE)]
+    if len(ground.holes):
+        a, b, normal = ground.hole_edges()
+        ends, meets = clip_to_disc(a, b, centre, foot.radius)             # [M, 4H, 2, 2]
+        code = ground.ground_at(ends + foot.nudge * normal[None, :, None])
+        parts.append(ends.reshape(len(centre), -1, 2))
+        ok.append((meets[..., None] & (code != HOLE) & (code != PIPE)).reshape(len(centre), -1))
+    if len(ground.pipe_ends):
+        ends, meets = clip_to_disc(ground.pipe_ends[:, 0], ground.pipe_ends[:, 1], centre,
+                                   foot.radius)
+        parts.append(ends.reshape(len(centre), -1, 2))
+        ok.append(np.repeat(meets, 2, axis=1))
+    return np.concatenate(parts, 1), np.concatenate(ok, 1)
+
+
 def test_the_compiled_support_extremes_are_those_of_every_candidate_point():
     """Near holes, each footprint's extreme support point in every direction comes from a
     kernel that clips only the holes in reach; it is the first best of every candidate point
-    (rim, holes' sides, pipes) that counts, as :func:`_support_points` lists them."""
+    (rim, holes' sides, pipes) that counts, as :func:`_support_points` lists them (in numpy)."""
     from swarmenv.sim import support
     from swarmenv.sim.ground import grid_arrays
     from swarmenv.sim.terrain import scalable_config
@@ -185,7 +208,7 @@ def test_the_compiled_support_extremes_are_those_of_every_candidate_point():
     assert len(centre) > 200
     k = np.arange(FOOT.directions)
     u = np.stack([np.cos(2 * np.pi * k / FOOT.directions), np.sin(2 * np.pi * k / FOOT.directions)], -1)
-    pts, ok = support._support_points(ground, centre, FOOT, u)
+    pts, ok = _support_points(ground, centre, FOOT, u)
     v = np.where(ok[..., None], np.einsum("mcj,dj->mcd", pts, u), -np.inf)
     best = v.argmax(1)
     want_val = np.take_along_axis(v, best[:, None], 1)[:, 0]

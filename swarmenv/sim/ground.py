@@ -245,29 +245,8 @@ class GroundMap:
 
     def on_pipe(self, points: np.ndarray) -> np.ndarray:
         """Whether points ``[..., 2]`` lie on a pipe's strip: ``pipe_distance(points) <= 0``,
-        measured only for the point-pipe pairs whose pipe's box (grown by its radius) holds
-        the point, by the same arithmetic; the cost grows with points plus pairs, not points
-        times pipes."""
-        p = np.asarray(points, dtype=np.float64)
-        flat = p.reshape(-1, 2)
-        a, b = self.pipe_ends[:, 0], self.pipe_ends[:, 1]
-        grow = self.pipe_radius[:, None] + 1e-9
-        lo, hi = np.minimum(a, b) - grow, np.maximum(a, b) + grow
-        order = np.argsort(flat[:, 0], kind="stable")
-        xs = flat[order, 0]
-        start = np.searchsorted(xs, lo[:, 0], side="left")
-        stop = np.searchsorted(xs, hi[:, 0], side="right")
-        count = stop - start
-        pipe = np.repeat(np.arange(len(a)), count)
-        offset = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
-        point = order[np.repeat(start, count) + offset]
-        y = flat[point, 1]
-        inside = (y >= lo[pipe, 1]) & (y <= hi[pipe, 1])
-        point, pipe = point[inside], pipe[inside]
-        gap = self._strip_gap(flat[point], pipe)
-        out = np.zeros(len(flat), dtype=bool)
-        out[point[gap <= 0.0]] = True
-        return out.reshape(p.shape[:-1])
+        through the pipes' grid (a pipe lies over every region, so it is ``ground_at``'s PIPE)."""
+        return self.ground_at(points) == PIPE
 
     def _strip_gap(self, q: np.ndarray, pipe: np.ndarray | slice) -> np.ndarray:
         """How far points ``q[..., 2]`` lie to the side of pipes ``pipe``'s strips, each point

@@ -24,10 +24,8 @@ import numpy as np
 from swarmenv.sim.ground import (
     FLOOR,
     HOLE,
-    PIPE,
     GroundMap,
     cell_of,
-    clip_to_disc,
     grid_arrays,
     on_strip,
 )
@@ -74,29 +72,6 @@ def entity_labels(gripping: np.ndarray, alive: np.ndarray) -> np.ndarray:
         labels = new
     labels[~alive.ravel()] = -1
     return labels.reshape(b, r)
-
-
-def _support_points(ground: GroundMap, centre: np.ndarray, foot: FootSpec,
-                    u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Points ``[M, C, 2]`` whose convex hull is the support of footprints round
-    ``centre[M, 2]`` that reach a hole, and which of them count ``[M, C]``: the rim over
-    ground, the holes' sides inside the footprint on their floor side, the pipes' top lines
-    inside it."""
-    rim = centre[:, None] + foot.radius * u[None]                         # [M, D, 2]
-    code = ground.ground_at(rim)
-    parts, ok = [rim], [(code != HOLE) & (code != PIPE)]
-    if len(ground.holes):
-        a, b, normal = ground.hole_edges()
-        ends, meets = clip_to_disc(a, b, centre, foot.radius)             # [M, 4H, 2, 2]
-        code = ground.ground_at(ends + foot.nudge * normal[None, :, None])
-        parts.append(ends.reshape(len(centre), -1, 2))
-        ok.append((meets[..., None] & (code != HOLE) & (code != PIPE)).reshape(len(centre), -1))
-    if len(ground.pipe_ends):
-        ends, meets = clip_to_disc(ground.pipe_ends[:, 0], ground.pipe_ends[:, 1], centre,
-                                   foot.radius)
-        parts.append(ends.reshape(len(centre), -1, 2))
-        ok.append(np.repeat(meets, 2, axis=1))
-    return np.concatenate(parts, 1), np.concatenate(ok, 1)
 
 
 @numba.njit(cache=True, fastmath=False, inline="always")
@@ -164,11 +139,12 @@ def _near_extremes(centre, u, radius, radius2, nudge, holes, hx0, hy0, hside, hn
                    nearest_only, val, ext):
     """Each footprint's support extreme in every direction ``u[D]``, for footprints round
     ``centre[M]`` that reach a hole: the value and the point of the first best candidate in
-    :func:`_support_points`' order (rim, holes' sides, pipes), those that cannot count left
-    out. Only the holes and pipes whose grown box holds the centre (grids ``h…``, ``p…``) are
-    clipped; the others miss the footprint. ``nearest_only``: the rim's samples are far enough
-    apart, beside the rounding of these coordinates, that only the two nearest a direction can
-    be its extreme."""
+    this order: the rim's samples over ground, then the ends of each hole's sides inside the
+    footprint whose floor side carries a robot (holes in index order, sides bottom, right, top,
+    left), then the ends of the pipes' top lines inside it. Only the holes and pipes whose
+    grown box holds the centre (grids ``h…``, ``p…``) are clipped; the others miss the
+    footprint. ``nearest_only``: the rim's samples are far enough apart, beside the rounding of
+    these coordinates, that only the two nearest a direction can be its extreme."""
     n_dirs = u.shape[0]
     cand = np.empty((8 * holes.shape[0] + 2 * pipe_a.shape[0], 2))
     rim = np.empty((n_dirs, 2))

@@ -32,8 +32,8 @@ SENSOR_AT = (0.0, math.pi, math.pi / 2, -math.pi / 2)  # the ground sensors' bea
 TRAIL = (BACK, FRONT, RIGHT, LEFT)  # the sensor opposite each
 GO, EDGE, OBJECT, WAIT, ENTITY, HOLE_MODE = (S.MODES.index(m) for m in
                                              ("go", "edge", "object", "wait", "entity", "hole"))
-P_NONE, P_TURN, P_SEEK, P_MEASURE, P_BACK, P_FACE = (S.PHASES.index(p) for p in
-                                                    ("", "turn", "seek", "measure", "back", "face"))
+P_TURN, P_SEEK, P_MEASURE, P_BACK, P_FACE = (S.PHASES.index(p) for p in
+                                            ("turn", "seek", "measure", "back", "face"))
 HOLE_FLAG = S.WAIT_FLAGS.index("hole-detected")
 CUE_FLAG = (S.WAIT_FLAGS.index("left-bridge-cue-detected"),
             S.WAIT_FLAGS.index("right-bridge-cue-detected"))
