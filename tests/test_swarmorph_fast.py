@@ -99,10 +99,10 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     ctl = ScriptController(cfg, scripts, seed=3)
     ctl.reset(1)
     st = ctl.store
-    modes = [S.MODES.index(m) for m in ("go", "edge", "hole", "wait", "entity", "object")]
+    modes = [S.MODES.index(m) for m in ("go", "edge", "hole", "wait", "entity", "object", "giveway")]
     st.ints[..., S.W_MODE] = rng.choice(modes, (1, n))
-    st.ints[..., S.W_PHASE] = rng.choice([S.PHASES.index(p) for p in ("turn", "seek", "measure",
-                                                                        "back", "face")], (1, n))
+    phases = ("turn", "seek", "measure", "back", "face", "away", "rest")
+    st.ints[..., S.W_PHASE] = rng.choice([S.PHASES.index(p) for p in phases], (1, n))
     st.ints[..., S.W_CODE] = rng.choice([LEFT_BAR, RIGHT_BAR], (1, n))
     st.ints[..., S.W_FLAG] = rng.integers(1, len(S.WAIT_FLAGS), (1, n))
     for field in (S.FRESH, S.W_OVER_HOLE, S.W_SET_OFF, S.W_ARMED, S.GRIPPER):
@@ -110,7 +110,8 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     st.floats[..., S.W_SIDE] = rng.choice([-1.0, 1.0], (1, n))
     for field in (S.W_DIST, S.W_GOAL, S.W_SEEN):
         st.floats[..., field] = rng.uniform(-0.1, 0.3, (1, n))
-    for field, top in ((S.W_WAITED, 35.0), (S.W_PAUSED, 35.0), (S.W_TIME, 70.0), (S.LEG, 3.0)):
+    for field, top in ((S.W_WAITED, 35.0), (S.W_PAUSED, 35.0), (S.W_TIME, 70.0), (S.LEG, 3.0),
+                       (S.W_JAM, 16.0)):
         st.floats[..., field] = rng.uniform(-1.0, top, (1, n))
     for field in (S.W_CALM, S.W_IGNORE, S.SHY, S.TURN, S.W_TURN):
         st.floats[..., field] = np.where(rng.random((1, n)) < 0.5, 0.0, rng.uniform(-1.0, 1.0, (1, n)))
@@ -141,5 +142,5 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
         np.testing.assert_array_equal(after[a][0, handled], getattr(st, a)[0, handled])
         np.testing.assert_array_equal(after[a][0, ~handled], before[a][0, ~handled])
     mode = before["ints"][0, :, S.W_MODE]
-    for m in ("go", "edge", "hole", "wait", "entity"):  # every mode the kernel takes is exercised
+    for m in ("go", "edge", "hole", "wait", "entity", "giveway"):  # every mode the kernel takes
         assert handled[mode == S.MODES.index(m)].any(), m

@@ -174,7 +174,8 @@ def test_clip_to_disc_gives_the_chord_inside_each_disc():
 
 
 def test_the_scalable_arena_is_n_over_5_wide_with_n_over_10_bridges_and_n_over_5_objects():
-    assert scalable_config(10) == CFG  # the basic arena is the case n = 10
+    # the basic arena is the case n = 10, lit by a row of lights
+    assert scalable_config(10) == dataclasses.replace(CFG, light_line=True)
     t = build_terrain(scalable_config(50))
     assert (t.config.length, t.config.width) == (8.0, 10.0)
     np.testing.assert_allclose(t.bridges, np.arange(5) * 2.0 + 1.0)
@@ -183,6 +184,10 @@ def test_the_scalable_arena_is_n_over_5_wide_with_n_over_10_bridges_and_n_over_5
     assert (t.ground.ground_at(np.array([[1.96, y + s * 0.0875] for y in t.bridges for s in (1, -1)]))
             == np.tile([LEFT_BAR, RIGHT_BAR], 5)).all()
     np.testing.assert_allclose(t.light, [9.0, 5.0])
+    pos = np.array([[[0.5, 0.3], [7.0, 9.9]]])  # the row of lights: straight ahead of each robot
+    np.testing.assert_allclose(t.light_for(pos), [[[9.0, 0.3], [9.0, 9.9]]])
+    np.testing.assert_allclose(build_terrain(CFG).light_for(pos), [9.0, 1.0])
+    np.testing.assert_allclose(light_bearing(pos, np.zeros((1, 2)), t.light_for(pos)), 0.0)
     for bad in (0, 15, 10.0):
         with pytest.raises(ValueError, match="multiple of 10"):
             scalable_config(bad)

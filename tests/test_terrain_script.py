@@ -148,6 +148,42 @@ def test_phototaxis_stops_at_a_cue_centred_where_a_pair_straddles_the_pipes(y, c
     assert abs(_light_bearing(env, 0)) < 0.05  # facing the light, the pair will go straight
 
 
+def test_a_robot_hemmed_in_at_the_edge_gives_it_up_rests_and_comes_back():
+    # two robots standing at the bridged hole's edge turn the searcher back both ways: after
+    # edge_patience such turns it backs away from the light, rests, and phototaxis brings it
+    # back toward the edge (a crowd no longer jams the bridge)
+    env, ctl = _placed([(1.86, 0.5), (1.88, 0.3), (1.88, 0.72)], [0.0, 0.0, 0.0],
+                       [parse("Phototaxis(); StopExecution();"), STOP, STOP])
+    ctl.reset(1)
+    w = ctl.robots[0][0].ts
+    _run(env, ctl, lambda: w.phase == "away", 20.0)
+    assert w.mode == "giveway" and w.bumps == 2.0
+    x0 = env.core.pos[0, 0, 0]
+    _run(env, ctl, lambda: w.phase == "rest", 15.0)
+    assert x0 - env.core.pos[0, 0, 0] >= 0.3 - 1e-9  # leave_distance's least
+    x1 = env.core.pos[0, 0, 0]
+    _run(env, ctl, lambda: w.mode == "go", 45.0)  # rest_time's most
+    assert env.core.pos[0, 0, 0] == x1  # it rested
+    _run(env, ctl, lambda: env.core.pos[0, 0, 0] > x1 + 0.3, 10.0)  # and phototaxis brings it back
+    assert not env.core.fallen.any()
+
+
+def test_phototaxis_held_up_by_robots_gives_way_and_held_up_by_a_wall_ends():
+    # a row of robots across the arena, too close together to pass between
+    row = [(1.16, 0.1 + 0.19 * k) for k in range(10)]
+    env, ctl = _placed([(1.0, 0.52), *row], [0.0] * 11, [parse("Phototaxis(); StopExecution();")])
+    ctl.reset(1)
+    w = ctl.robots[0][0].ts
+    held = _run(env, ctl, lambda: w.mode == "giveway", 120.0)
+    assert held >= 15.0  # jam_time
+    # a wall is no crowd: at the arena's end, phototaxis ends, the obstacle met, no condition set
+    env, ctl = _placed([(7.8, 1.0)], [0.0], [parse("Phototaxis(); StopExecution();")])
+    ctl.reset(1)
+    robot = ctl.robots[0][0]
+    held = _run(env, ctl, lambda: robot.pc == 1, 120.0)
+    assert held >= 15.0 and robot.flags == set() and robot.ts.mode == "go"
+
+
 def test_phototaxis_stops_at_the_gap_facing_the_light():
     env, ctl = _placed([(3.5, 0.4)], [-0.3], [parse("Phototaxis(); StopExecution();")])
     _run(env, ctl, lambda: ctl.robots[0][0].pc == 1, 30.0)
@@ -268,3 +304,13 @@ def test_every_bad_command_line_value_is_one_line_and_exit_2(args, words, capsys
     out = capsys.readouterr()
     assert code == 2 and out.out == ""
     assert out.err.count("\n") == 1 and out.err.startswith("error: ") and (words or "required") in out.err
+
+
+@pytest.mark.parametrize(("field", "value"), [
+    ("edge_speed", -0.1), ("yield_time", math.nan), ("leave_distance", (0.5, 0.1)),
+    ("rest_time", (-1.0, 2.0)), ("leave_distance", 0.3),
+])
+def test_a_bad_behaviour_number_names_its_field(field, value):
+    from swarmenv.swarmorph.on_terrain import TerrainBehaviour
+    with pytest.raises(ValueError, match=f"TerrainBehaviour.{field}"):
+        TerrainBehaviour(**{field: value})

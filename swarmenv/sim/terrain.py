@@ -32,6 +32,10 @@ class TerrainConfig:
     """Robots start between these x (m), facing the light."""
     light_distance: float = 1.0
     """The point light is this far (m) beyond the arena's right end, half-way across."""
+    light_line: bool = False
+    """The light is a row of lights along the far end, straight ahead (+x) from everywhere, not
+    one point half-way across: the scalable arena's, whose robots use every bridge and object
+    instead of all heading for the middle."""
     bridge_x: float = 2.0
     """Where the bridged hole begins along x (m); it runs the whole width."""
     bridge_hole: float = 0.5
@@ -107,10 +111,11 @@ class TerrainConfig:
 
 def scalable_config(n: int, base: TerrainConfig = TerrainConfig()) -> TerrainConfig:
     """The scalability arena for ``n`` robots: ``n/5`` m wide, ``n/10`` bridges, ``n/5``
-    objects, everything else as ``base`` (``n = 10`` is the basic arena)."""
+    objects and a row of lights along its far end, everything else as ``base`` (``n = 10`` is
+    the basic arena with that light)."""
     if not isinstance(n, int) or n < 10 or n % 10:
         raise ValueError(f"the scalable arena needs a positive multiple of 10 robots, got {n!r}")
-    return dataclasses.replace(base, width=n / 5, bridges=n // 10, objects=n // 5)
+    return dataclasses.replace(base, width=n / 5, bridges=n // 10, objects=n // 5, light_line=True)
 
 
 @dataclass(frozen=True)
@@ -127,6 +132,15 @@ class Terrain:
     """Start positions of the objects ``[O, 2]``."""
     bridges: np.ndarray
     """Middle of each bridge across the arena (y, m) ``[b]``: its pipes lie ±pipe_spacing/2 off."""
+
+    def light_for(self, pos: np.ndarray) -> np.ndarray:
+        """Where the light is for robots at ``pos[..., 2]``: the point, or, for a row of lights,
+        the one straight ahead of each."""
+        if not self.config.light_line:
+            return self.light
+        out = np.empty_like(pos, dtype=np.float64)
+        out[..., 0], out[..., 1] = self.light[0], pos[..., 1]
+        return out
 
     @property
     def start(self) -> Rect:

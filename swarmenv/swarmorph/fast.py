@@ -30,10 +30,10 @@ RED, GREEN, BLUE = 1, 2, 3
 FRONT, BACK, LEFT, RIGHT = range(4)
 SENSOR_AT = (0.0, math.pi, math.pi / 2, -math.pi / 2)  # the ground sensors' bearings
 TRAIL = (BACK, FRONT, RIGHT, LEFT)  # the sensor opposite each
-GO, EDGE, OBJECT, WAIT, ENTITY, HOLE_MODE = (S.MODES.index(m) for m in
-                                             ("go", "edge", "object", "wait", "entity", "hole"))
-P_TURN, P_SEEK, P_MEASURE, P_BACK, P_FACE = (S.PHASES.index(p) for p in
-                                            ("turn", "seek", "measure", "back", "face"))
+GO, EDGE, OBJECT, WAIT, ENTITY, HOLE_MODE, GIVEWAY = (
+    S.MODES.index(m) for m in ("go", "edge", "object", "wait", "entity", "hole", "giveway"))
+P_TURN, P_SEEK, P_MEASURE, P_BACK, P_FACE, P_AWAY, P_REST = (
+    S.PHASES.index(p) for p in ("turn", "seek", "measure", "back", "face", "away", "rest"))
 HOLE_FLAG = S.WAIT_FLAGS.index("hole-detected")
 CUE_FLAG = (S.WAIT_FLAGS.index("left-bridge-cue-detected"),
             S.WAIT_FLAGS.index("right-bridge-cue-detected"))
@@ -41,7 +41,7 @@ CUE_FLAG = (S.WAIT_FLAGS.index("left-bridge-cue-detected"),
 # the numbers the kernel needs, in one float array
 (K_DT, K_MAX_SPEED, K_WHEEL_BASE, K_CRUISE, K_EDGE_SPEED, K_EDGE_TILT, K_BAR_EXIT, K_SENSOR_REACH,
  K_PAIR_SHIFT, K_FACE_TOL, K_TURN_RATE, K_BESIDE, K_YIELD_RANGE, K_YIELD_TIME, K_BLOCKED,
- K_OBJECT_AT, K_ENTITY_LIMIT) = range(17)
+ K_OBJECT_AT, K_ENTITY_LIMIT, K_JAM_TIME, K_JAM_DECAY) = range(19)
 
 
 def params(dt: float, bot, behaviour, object_at: int) -> np.ndarray:
@@ -51,7 +51,7 @@ def params(dt: float, bot, behaviour, object_at: int) -> np.ndarray:
     return np.array([dt, bot.max_speed, bot.wheel_base, bot.cruise_speed, p.edge_speed, p.edge_tilt,
                      p.bar_exit, p.sensor_reach, p.pair_shift, p.face_tolerance, p.turn_rate,
                      p.beside_range, p.yield_range, p.yield_time, p.blocked, object_at,
-                     p.entity_limit])
+                     p.entity_limit, p.jam_time, p.jam_decay])
 
 
 @numba.njit(cache=True, inline="always")
@@ -110,14 +110,21 @@ def _glide_clear(o, act, way: float, speed: float, k) -> bool:
     return True
 
 
-@numba.njit(cache=True)
-def _band_end(ground, g, way: float, moving: bool) -> bool:
-    """``OnTerrain._band_end`` over a walk's ground memory (floor 0:4, then reflective 4:8)."""
+@numba.njit(cache=True, inline="always")
+def _lead(way: float) -> int:
+    """``on_terrain._lead``: the ground sensor nearest bearing ``way``."""
     lead, least = 0, abs(_wrap(way - SENSOR_AT[0]))
     for s in range(1, 4):
         gap = abs(_wrap(way - SENSOR_AT[s]))
         if gap < least:
             lead, least = s, gap
+    return lead
+
+
+@numba.njit(cache=True)
+def _band_end(ground, g, way: float, moving: bool) -> bool:
+    """``OnTerrain._band_end`` over a walk's ground memory (floor 0:4, then reflective 4:8)."""
+    lead = _lead(way)
     trail = TRAIL[lead]
     done = moving and ground[4 + lead] and g[lead] == FLOOR and g[trail] == REFLECTIVE
     for s in range(4):
@@ -192,11 +199,7 @@ def _edge(o, g, light: float, cam, lx, lb, f, n, act, k) -> bool:
     if phase == P_SEEK or phase == P_MEASURE:
         code = g[hole_side]
         if max(o[6], o[7], o[13]) > k[K_BLOCKED]:
-            f[S.W_SIDE] = -side
-            n[S.W_PHASE] = P_TURN
-            f[S.W_GOAL] = 1.0 if _is_bar(code) else 0.0
-            n[S.W_ARMED] = 0
-            return True
+            return False  # turn back, or give the edge up to a crowd (a draw): Python's
         tilt = side * _wrap(light - target)
         lag = -k[K_SENSOR_REACH] * math.sin(tilt)
         if phase == P_SEEK:
@@ -245,6 +248,21 @@ def _edge(o, g, light: float, cam, lx, lb, f, n, act, k) -> bool:
 
 
 @numba.njit(cache=True)
+def _give_way(o, light: float, f, n, act, k) -> bool:
+    """``OnTerrain._give_way``: back away from the light, then rest."""
+    if n[S.W_PHASE] == P_AWAY:
+        f[S.W_DIST] += k[K_CRUISE] * k[K_DT]
+        if f[S.W_DIST] >= f[S.W_GOAL] or not _glide_clear(o, act, _wrap(light + math.pi), k[K_CRUISE], k):
+            n[S.W_PHASE] = P_REST
+            f[S.W_DIST] = 0.0
+        return True
+    f[S.W_DIST] += k[K_DT]
+    if f[S.W_DIST] >= f[S.W_SEEN]:
+        n[S.W_MODE], n[S.W_PHASE] = GO, 0
+    return True
+
+
+@numba.njit(cache=True)
 def _free(o, g, walk: bool, cam, lx, lb, f, n, leds, ground, act, k) -> bool:
     """``OnTerrain._free`` up to what only Python does; False where it hands over."""
     for s in range(8):
@@ -273,6 +291,8 @@ def _free(o, g, walk: bool, cam, lx, lb, f, n, leds, ground, act, k) -> bool:
         return True
     if mode == OBJECT:
         return False
+    if mode == GIVEWAY:
+        return _give_way(o, light, f, n, act, k)
     if mode == EDGE:
         return _edge(o, g, light, cam, lx, lb, f, n, act, k)
     if _paused(cam, lx, f, k):
@@ -292,23 +312,27 @@ def _go(o, g, walk: bool, light: float, band: bool, f, n, act, k) -> bool:
             return False
         n[S.W_MODE], n[S.W_PHASE] = EDGE, P_TURN  # OnTerrain._start_edge, clear of the code
         f[S.W_SIDE] = 1.0 if light >= 0 else -1.0
-        f[S.W_GOAL], n[S.W_ARMED] = 1.0, 0
+        f[S.W_GOAL], n[S.W_ARMED], f[S.W_BUMPS] = 1.0, 0, 0.0
+        return True
+    toward = _is_drop(g[FRONT]) or (_is_drop(g[LEFT]) and light > 0) or (_is_drop(g[RIGHT]) and light < 0)
+    if not walk and shiny and toward:
+        n[S.W_MODE], n[S.W_PHASE] = EDGE, P_TURN  # the bridged hole, ahead or beside
+        f[S.W_SIDE] = 1.0 if light >= 0 else -1.0
+        f[S.W_GOAL], n[S.W_ARMED], f[S.W_BUMPS] = 0.0, 0, 0.0
+        n[S.W_OVER_HOLE] = 1
         return True
     if _is_drop(g[FRONT]):
         if walk:
             return False
-        if shiny:  # the bridged hole
-            n[S.W_MODE], n[S.W_PHASE] = EDGE, P_TURN
-            f[S.W_SIDE] = 1.0 if light >= 0 else -1.0
-            f[S.W_GOAL], n[S.W_ARMED] = 0.0, 0
-            return True
         n[S.W_MODE] = HOLE_MODE
         return True
     if walk and shiny:  # keep off reflective floor, as off an obstacle
         f[S.LEG] = 0.0
         away = _wrap(light + math.pi)
-        if _is_shiny(g[BACK]) and _glide_clear(o, act, away, k[K_CRUISE], k):
-            return True  # on it: get off it, away from the light
+        lead = _lead(light)
+        beyond = _is_shiny(g[TRAIL[lead]]) and not _is_shiny(g[lead])
+        if (_is_shiny(g[BACK]) or beyond) and _glide_clear(o, act, away, k[K_CRUISE], k):
+            return True  # on it, or met from beyond: off it, or back across it, away from the light
         if not f[S.W_TURN]:  # turn toward the freer side, and keep turning that way until off it
             crowd = (o[11] + o[12] + o[13]) - (o[7] + o[8] + o[9])  # right − left
             if crowd:
@@ -320,6 +344,13 @@ def _go(o, g, walk: bool, light: float, band: bool, f, n, act, k) -> bool:
     f[S.W_TURN] = 0.0
     if band:
         return False
+    if not walk:  # OnTerrain._held_up
+        if max(o[6], o[7], o[13]) > 0.2:
+            f[S.W_JAM] += k[K_DT]
+        else:
+            f[S.W_JAM] = max(0.0, f[S.W_JAM] - k[K_JAM_DECAY] * k[K_DT])
+        if f[S.W_JAM] >= k[K_JAM_TIME]:
+            return False  # give way (the draws are Python's), or the obstacle met
     # ScriptController._wander, and OnTerrain.steer_clear first
     if _is_drop(g[FRONT]) or _is_drop(g[LEFT]) or _is_drop(g[RIGHT]):
         f[S.LEG] = 0.0

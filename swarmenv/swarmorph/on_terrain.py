@@ -104,6 +104,23 @@ class TerrainBehaviour:
     """``Connect()`` gives up, unconnected, once no open slot has been in view for this long (s)."""
     blocked: float = 0.3
     """A proximity reading above this in the direction of motion blocks a retreat or an edge search."""
+    crowd_range: float = 0.3
+    """A lit LED this near (m), in front, makes what blocks an edge search a robot."""
+    edge_patience: float = 2.0
+    """After turning back this often for robots ahead, a robot gives the edge up to the others:
+    it gives way (backs away from the light, rests, and comes back; a crowd would jam the edge)."""
+    jam_time: float = 15.0
+    """A free robot in phototaxis held up this long (s) gives way if robots hold it up, or
+    else (a wall: the arena's end) ends its phototaxis, the obstacle met."""
+    jam_decay: float = 0.5
+    """Seconds of that hold-up forgotten for each second free."""
+    hole_turn: tuple[float, float] = (1.4, 2.8)
+    """A random walk that meets a hole turns this long (s, at 1.5 rad/s) before its next leg,
+    drawn uniformly between these: 120° to 240°, away from it."""
+    leave_distance: tuple[float, float] = (0.3, 1.0)
+    """How far (m) a robot giving way backs away, drawn uniformly between these."""
+    rest_time: tuple[float, float] = (0.0, 40.0)
+    """How long (s) it then rests before phototaxis again, drawn uniformly between these."""
     retreat_limit: float = 20.0
     """``Retreat()`` gives up after this long (s)."""
     parent_reach: float = 0.035
@@ -112,12 +129,26 @@ class TerrainBehaviour:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+            if f.name in _RANGES:
+                if not (isinstance(value, tuple) and len(value) == 2 and all(
+                        isinstance(v, (int, float)) and math.isfinite(v) for v in value)
+                        and 0 <= value[0] <= value[1]):
+                    raise ValueError(f"TerrainBehaviour.{f.name} must be a pair (low, high) of "
+                                     f"numbers, 0 <= low <= high; got {value!r}")
+            elif not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"TerrainBehaviour.{f.name} must be a non-negative number, got {value!r}")
+
+
+_RANGES = ("hole_turn", "leave_distance", "rest_time")
 
 
 def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def _lead(way: float) -> int:
+    """The ground sensor nearest bearing ``way`` (the first of two as near)."""
+    return int(np.argmin(np.abs([_wrap(way - a) for a in SENSOR_AT])))
 
 
 class OnTerrain:
@@ -265,7 +296,7 @@ class OnTerrain:
         """True once the sensor leading in the direction of motion (bearing ``way``) has come from
         floor onto reflective floor and now leaves it onto floor, the opposite sensor still on
         it, while the robot moves that way (``moving``; not while it turns on the spot)."""
-        lead = int(np.argmin(np.abs([_wrap(way - a) for a in SENSOR_AT])))
+        lead = _lead(way)
         trail = (BACK, FRONT, RIGHT, LEFT)[lead]
         done = moving and bool(w.band[lead] and g[lead] == FLOOR and g[trail] == REFLECTIVE)
         w.band |= w.floor & (g == REFLECTIVE)
@@ -291,7 +322,9 @@ class OnTerrain:
         if w.mode == "object":
             return self._object(robot, w, o, action)
         if w.mode == "edge":
-            return self._edge(robot, w, o, g, action)
+            return self._edge(robot, w, o, g, rng, action)
+        if w.mode == "giveway":
+            return self._give_way(w, o, action)
         if self._paused(o, w):
             return None
         if self._object_ahead(o, g) and w.ignore <= 0 and robot.shy <= 0:
@@ -303,19 +336,31 @@ class OnTerrain:
                 robot.flags.add(CUE_OF[int(g[bars][0])])
                 return False
             return self._start_edge(w, o, clear=True, action=action, g=g)
+        b = self.light(o)
+        toward = g[FRONT] in DROPS or (g[LEFT] in DROPS and b > 0) or (g[RIGHT] in DROPS and b < 0)
+        if not walk and toward and IS_SHINY[g].any():
+            # the bridged hole, ahead or, met at a slant in a crowd, beside toward the light
+            # (not one crossed, behind): find its bar codes
+            return self._start_edge(w, o, clear=False, action=action, g=g)
         if g[FRONT] in DROPS:
-            if not walk and IS_SHINY[g].any():  # the bridged hole: find its bar codes
-                return self._start_edge(w, o, clear=False, action=action, g=g)
             if walk:
                 robot.flags.add("hole-detected")
+                # the walk goes on, after the script's retreat, turned away from the hole: on its
+                # old heading it would only meet the hole again
+                robot.turn = float(rng.choice((-1.0, 1.0)) * rng.uniform(*self.p.hole_turn))
+                robot.leg = float(rng.uniform(2.0, 8.0))
                 return False
             w.mode = "hole"
             return None
         if walk and IS_SHINY[g].any():  # keep off reflective floor, as off an obstacle
             robot.leg = 0.0
             away = _wrap(self.light(o) + math.pi)
-            if g[BACK] in SHINY and self._glide_clear(o, action, away, self.bot.cruise_speed):
-                return None  # on it: get off it, away from the light
+            lead = _lead(self.light(o))
+            beyond = g[(BACK, FRONT, RIGHT, LEFT)[lead]] in SHINY and g[lead] not in SHINY
+            if (g[BACK] in SHINY or beyond) and self._glide_clear(o, action, away, self.bot.cruise_speed):
+                # on it, or met from beyond (the light's side): get off it, or back across it,
+                # away from the light
+                return None
             if not w.turn:  # turn toward the freer side, and keep turning that way until off it
                 prox = o[6:14]
                 crowd = (prox[5] + prox[6] + prox[7]) - (prox[1] + prox[2] + prox[3])  # right − left
@@ -325,6 +370,11 @@ class OnTerrain:
         w.turn = 0.0
         if band:
             return False  # the end of the reflective material
+        if not walk and self._held_up(w, o):
+            if self._robot_ahead(o):  # a crowd: give way
+                self._leave(w, rng)
+                return None
+            return False  # a wall, the arena's end, or an object it may not push: the obstacle met
         self.ctl._wander(robot, o, rng, action, phototaxis=not walk)
         return None
 
@@ -361,9 +411,45 @@ class OnTerrain:
         b = self.light(o)
         w.mode, w.phase, w.side = "edge", "turn", 1.0 if b >= 0 else -1.0
         w.goal, w.armed = (1.0 if clear else 0.0), False  # 1: first get off the bar code it ran into
+        w.bumps = 0.0
+        w.over_hole |= not clear
         return None
 
-    def _edge(self, robot, w: WalkView, o, g, action) -> bool | None:
+    def _robot_ahead(self, o) -> bool:
+        """A lit LED within ``crowd_range`` in front: a robot, not a wall, blocks the way."""
+        lit = self.leds(o)
+        return bool(((lit[:, 0] > 0) & (lit[:, 2] <= self.p.crowd_range)).any())
+
+    def _leave(self, w: WalkView, rng) -> None:
+        """Give way: back away (distance drawn into ``goal``), then rest (time into ``seen``)."""
+        w.mode, w.phase, w.dist, w.jam = "giveway", "away", 0.0, 0.0
+        w.goal = float(rng.uniform(*self.p.leave_distance))
+        w.seen = float(rng.uniform(*self.p.rest_time))
+        w.floor[:], w.band[:] = False, False  # the way back in is a new approach
+
+    def _held_up(self, w: WalkView, o) -> bool:
+        """Phototaxis held up ahead for ``jam_time`` (seconds free count ``jam_decay`` off)."""
+        prox = o[6:14]
+        if max(prox[0], prox[1], prox[7]) > 0.2:  # _wander's obstacle ahead
+            w.jam += self.dt
+        else:
+            w.jam = max(0.0, w.jam - self.p.jam_decay * self.dt)
+        return w.jam >= self.p.jam_time
+
+    def _give_way(self, w: WalkView, o, action) -> bool | None:
+        b = self.light(o)
+        if w.phase == "away":  # straight back from the light, unless something is behind
+            w.dist += self.bot.cruise_speed * self.dt
+            if w.dist >= w.goal or not self._glide_clear(o, action, _wrap(b + math.pi),
+                                                         self.bot.cruise_speed):
+                w.phase, w.dist = "rest", 0.0
+            return None
+        w.dist += self.dt  # rest
+        if w.dist >= w.seen:
+            w.mode, w.phase = "go", ""
+        return None
+
+    def _edge(self, robot, w: WalkView, o, g, rng, action) -> bool | None:
         p = self.p
         b = self.light(o)
         target = -w.side * math.pi / 2  # the light's bearing while going along the edge
@@ -378,6 +464,11 @@ class OnTerrain:
             prox = o[6:14]
             code = int(g[hole_side])
             if max(prox[0], prox[1], prox[7]) > p.blocked:  # a wall or a robot: turn back
+                if self._robot_ahead(o):
+                    w.bumps += 1.0
+                    if w.bumps >= p.edge_patience:
+                        self._leave(w, rng)
+                        return None
                 # (a bar code under the sensor then is one to get off first, and measure anew)
                 w.side, w.phase, w.goal, w.armed = -w.side, "turn", float(code in BARS), False
                 return None

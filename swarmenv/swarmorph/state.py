@@ -16,18 +16,19 @@ from swarmenv.swarmorph.program import FLAGS, Program
 
 __all__ = ["MODES", "PHASES", "RobotStore", "RobotView", "WalkView"]
 
-MODES: tuple[str, ...] = ("go", "edge", "object", "wait", "entity", "hole")
+MODES: tuple[str, ...] = ("go", "edge", "object", "wait", "entity", "hole", "giveway")
 """What a robot does in its ``Phototaxis()`` / ``RandomWalk()`` on the terrain."""
 PHASES: tuple[str, ...] = ("", "turn", "seek", "measure", "back", "face", "left", "right",
-                           "centre", "out", "in")
+                           "centre", "out", "in", "away", "rest")
 """The step of a mode (the bridge search's and the object placement's)."""
 WAIT_FLAGS: tuple[str, ...] = ("", *FLAGS)
 """The condition a wait at a task ends with ("" for none)."""
 
 # float fields: the robot's, then its walk's
 TIMER, TURN, UNSEEN, LEG, SHY = range(5)
-W_SIDE, W_DIST, W_GOAL, W_SEEN, W_WAITED, W_PAUSED, W_CALM, W_IGNORE, W_TIME, W_TURN = range(5, 15)
-N_FLOATS = 15
+(W_SIDE, W_DIST, W_GOAL, W_SEEN, W_WAITED, W_PAUSED, W_CALM, W_IGNORE, W_TIME, W_TURN, W_BUMPS,
+ W_JAM) = range(5, 17)
+N_FLOATS = 17
 # int fields
 PC, FRESH, COUNT, NOTES, RULE_ID, FLAG_BITS, GRIPPER = range(7)
 W_MODE, W_PHASE, W_CODE, W_FLAG, W_OVER_HOLE, W_SET_OFF, W_ARMED = range(7, 14)
@@ -136,7 +137,8 @@ class WalkView:
 
     __slots__ = ("_f", "_n", "band", "floor")
     mode = _Name(W_MODE, MODES)
-    """go, edge (bridge search), object (placing itself), wait (yield), entity, hole."""
+    """go, edge (bridge search), object (placing itself), wait (yield), entity, hole, giveway
+    (backing out of a crowd, then resting)."""
     phase = _Name(W_PHASE, PHASES)
     side = _Float(W_SIDE)
     """Along a hole's edge: +1 toward the left of the light."""
@@ -160,6 +162,10 @@ class WalkView:
     time = _Float(W_TIME)
     turn = _Float(W_TURN)
     """Random walk: the way it turns (±1) away from reflective floor, 0 if not."""
+    bumps = _Float(W_BUMPS)
+    """Along a hole's edge: times it turned back for a robot ahead."""
+    jam = _Float(W_JAM)
+    """Phototaxis: seconds held up by robots ahead (less ``jam_decay`` a second while free)."""
     over_hole = _Bool(W_OVER_HOLE)
     """A sensor has read a hole or a pipe during this behaviour."""
     set_off = _Bool(W_SET_OFF)

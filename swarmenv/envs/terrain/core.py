@@ -81,7 +81,8 @@ class TerrainCore(AssemblyCore):
             else:
                 raise ValueError(f"no room for {self.n_robots} robots {cfg.start_gap:g} m apart in the "
                                  f"start zone {self.terrain.start}; use fewer robots or a wider arena")
-        to_light = np.arctan2(self.terrain.light[1] - xy[:, 1], self.terrain.light[0] - xy[:, 0])
+        light = self.terrain.light_for(xy)
+        to_light = np.arctan2(light[..., 1] - xy[:, 1], light[..., 0] - xy[:, 0])
         return xy, to_light + cfg.heading_noise * rng.standard_normal(self.n_robots)
 
     def _pull(self) -> None:
@@ -127,7 +128,7 @@ class TerrainCore(AssemblyCore):
         return self.terrain.ground.sensors(self.pos, self.angle, self.config.terrain.ground_reach)
 
     def _light(self) -> np.ndarray:
-        bearing = light_bearing(self.pos, self.angle, self.terrain.light)
+        bearing = light_bearing(self.pos, self.angle, self.terrain.light_for(self.pos))
         return np.stack([np.cos(bearing), np.sin(bearing)], -1)
 
     def _proximity(self) -> np.ndarray:
