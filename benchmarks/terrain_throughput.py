@@ -31,7 +31,10 @@ def bench(robots: int, seconds: float, seed: int) -> dict:
     build = time.perf_counter() - t0
     env_s, act_s = time_control_loop(env, controller, obs, steps)
     dt = env.config.dt
+    core = env.core
     return {"arena": arena, "robots": robots, "steps": steps, "build_s": build,
+            "pushed": int(core.pushed[0].sum()), "objects": int(core.n_objects),
+            "casualties": int(core.fallen[0].sum()),
             "env_ms": env_s * 1e3, "interpreter_ms": act_s * 1e3,
             "robot_steps_per_s": robots / (env_s + act_s),
             "interpreter_robot_steps_per_s": robots / act_s,
@@ -51,11 +54,11 @@ def main() -> None:
     rows = [bench(n, args.seconds, args.seed) for n in counts]
     print(f"three-task scenario, {args.seconds:g} simulated seconds, seed {args.seed}")
     print(f"{'arena':>9} {'robots':>7} {'env step ms':>12} {'interpreter ms':>15} "
-          f"{'robot-steps/s':>14} {'interp. only':>13} {'x real time':>12}")
+          f"{'robot-steps/s':>14} {'interp. only':>13} {'x real time':>12} {'pushed':>8} {'fell':>5}")
     for r in rows:
         print(f"{r['arena']:>9} {r['robots']:>7} {r['env_ms']:>12.2f} {r['interpreter_ms']:>15.2f} "
               f"{r['robot_steps_per_s']:>14,.0f} {r['interpreter_robot_steps_per_s']:>13,.0f} "
-              f"{r['real_time_factor']:>12.1f}")
+              f"{r['real_time_factor']:>12.1f} {r['pushed']:>4}/{r['objects']:<3} {r['casualties']:>5}")
     print(json.dumps({"benchmark": "terrain_throughput", "seconds": args.seconds, "rows": rows}))
 
 

@@ -85,7 +85,8 @@ def test_the_views_read_and_write_the_store():
 
 
 def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched():
-    """Random free robots in every walk state, on random readings: each step the kernel takes
+    """Random free robots in every walk state, and robots waiting in ``OpenConnSlot()`` or
+    ``ReceiveRuleID()`` with random connections, on random readings: each step the kernel takes
     gives Python's action and state; the rest it leaves as they were, for Python."""
     from swarmenv.sim.ground import LEFT_BAR, RIGHT_BAR
     from swarmenv.swarmorph import parse
@@ -95,7 +96,9 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     env = swarmenv.batched_env(ARENAS["scalable"], robots=n, lifetime=10)
     cfg = env.config
     rng = np.random.default_rng(12)
-    scripts = [parse("Phototaxis();") if i % 3 else parse("RandomWalk();") for i in range(n)]
+    kinds = ["Phototaxis();", "RandomWalk();", "Phototaxis();", "OpenConnSlot(back);", "ReceiveRuleID();"]
+    scripts = [parse(kinds[i % 5]) for i in range(n)]
+    waiting = np.arange(n) % 5 >= 3
     ctl = ScriptController(cfg, scripts, seed=3)
     ctl.reset(1)
     st = ctl.store
@@ -128,6 +131,21 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     cam[..., 2] = cam[..., 0] * rng.uniform(-np.pi, np.pi, (1, n, k))
     cam[..., 3] = cam[..., 0] * rng.choice([1, 3, 3, 3, 2], (1, n, k))  # green rarely
     obs[..., 19 + 4 * k] = rng.random((1, n)) < 0.2  # an object ahead
+    # the waiting robots: connections, symbols arriving, a count of grippers, notes, an inbox
+    grip = 14 + 4 * k
+    w = np.nonzero(waiting)[0]
+    obs[0, w, grip] = rng.random(len(w)) < 0.5
+    obs[0, w, grip + 1] = rng.choice([0, 0, 1, 2], len(w))
+    obs[0, w, grip + 2] = np.where(rng.random(len(w)) < 0.2, rng.integers(1, 9, len(w)), 0)
+    obs[0, w, grip + 3] = rng.random(len(w)) < 0.2
+    st.ints[0, w, S.FRESH] = rng.random(len(w)) < 0.2
+    st.ints[0, w, S.COUNT] = rng.choice([0, 1, 2], len(w))
+    st.ints[0, w, S.NOTES] = rng.choice([0, 0, 0, 1], len(w))
+    st.floats[0, w, S.W_GOAL] = np.where(rng.random(len(w)) < 0.2, 0.0, rng.uniform(0, 200, len(w)))
+    st.floats[0, w, S.W_TIME] = rng.uniform(0, 220, len(w))
+    for i in w[rng.random(len(w)) < 0.2]:
+        ctl.robots[0][i].inbox[:] = [5]
+        st.inbox[0, i] = 1
     before = {a: getattr(st, a).copy() for a in ("floats", "ints", "leds", "ground")}
     fast = np.zeros((1, n, 14))
     fast[..., 11:13] = -1.0
@@ -142,5 +160,6 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
         np.testing.assert_array_equal(after[a][0, handled], getattr(st, a)[0, handled])
         np.testing.assert_array_equal(after[a][0, ~handled], before[a][0, ~handled])
     mode = before["ints"][0, :, S.W_MODE]
+    assert 0.1 < handled[waiting].mean() < 0.9
     for m in ("go", "edge", "hole", "wait", "entity", "giveway"):  # every mode the kernel takes
         assert handled[mode == S.MODES.index(m)].any(), m

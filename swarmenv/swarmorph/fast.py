@@ -21,9 +21,10 @@ import numpy as np
 from swarmenv.sim.ground import FLOOR, HOLE, LEFT_BAR, PIPE, REFLECTIVE, RIGHT_BAR
 from swarmenv.swarmorph import state as S
 
-__all__ = ["OP_OTHER", "OP_PHOTOTAXIS", "OP_RANDOM_WALK", "free_walks", "params"]
+__all__ = ["OP_OPEN_SLOT", "OP_OTHER", "OP_PHOTOTAXIS", "OP_RANDOM_WALK", "OP_RECEIVE_RULE", "free_walks",
+           "params"]
 
-OP_OTHER, OP_PHOTOTAXIS, OP_RANDOM_WALK = 0, 1, 2
+OP_OTHER, OP_PHOTOTAXIS, OP_RANDOM_WALK, OP_OPEN_SLOT, OP_RECEIVE_RULE = 0, 1, 2, 3, 4
 """What the instruction at a robot's program counter is, for the kernel."""
 
 RED, GREEN, BLUE = 1, 2, 3
@@ -403,10 +404,57 @@ def _entity(o, g, f, n, leds, ground, act, k) -> bool:
 
 
 @numba.njit(cache=True)
+def _waits(o, op: int, box: int, grip: int, f, n, k) -> bool:
+    """A step of ``OpenConnSlot()`` or ``ReceiveRuleID()`` that only goes on waiting, from
+    ``ScriptController._step``'s start (notifications, symbols) on; False where it hands over."""
+    if o[grip + 1] <= 0:
+        n[S.NOTES] = 0
+    elif o[grip + 3] > 0:
+        n[S.NOTES] += 1
+    if o[grip] <= 0:
+        if box > 0:
+            return False  # an inbox to clear: Python's list
+    elif o[grip + 2] > 0:
+        return False  # a symbol arrives
+    if n[S.FRESH]:
+        return False  # the first step lights the slot and counts: Python's
+    if op == OP_RECEIVE_RULE:
+        if box > 0 or n[S.NOTES] > 0:
+            return False  # a rule id, or a notification: the wait ends
+        return o[grip] > 0 or o[grip + 1] > 0  # connected to nobody: it ends
+    if o[grip + 1] > n[S.COUNT] or f[S.W_GOAL] == 0.0:
+        return False  # a robot gripped the slot, or its patience is yet to be drawn
+    f[S.W_TIME] += k[K_DT]  # OnTerrain.slot_lapse
+    if o[grip] > 0:
+        f[S.W_TIME] = 0.0
+    return f[S.W_TIME] <= f[S.W_GOAL]
+
+
+@numba.njit(cache=True)
+def _walk(o, op: int, cam_at: int, k_seen: int, lx, lb, f, n, row_leds, row_ground, g, act, k) -> bool:
+    """A free robot's step of ``Phototaxis()`` or ``RandomWalk()``; False where it hands over."""
+    n[S.NOTES] = 0  # nobody grips me
+    if n[S.FRESH]:
+        n[S.FRESH] = 0
+        n[S.FLAG_BITS] = 0
+    for s in range(4):
+        g[s] = int(np.rint(o[s]))
+    walk = op == OP_RANDOM_WALK
+    if not walk and _is_drop(g[FRONT]):
+        n[S.W_OVER_HOLE] = 1
+    cam = o[cam_at:cam_at + 4 * k_seen].reshape(k_seen, 4)
+    if not walk and n[S.W_MODE] == ENTITY and n[S.W_OVER_HOLE]:
+        return _entity(o, g, f, n, row_leds, row_ground, act, k)
+    if not walk and n[S.W_MODE] == ENTITY:
+        n[S.W_MODE], n[S.W_SET_OFF] = GO, 0  # it came apart before any hole: on alone
+    return _free(o, g, walk, cam, lx, lb, f, n, row_leds, row_ground, act, k)
+
+
+@numba.njit(cache=True)
 def free_walks(obs, floats, ints, leds, ground, inbox, lx, lb, cam_at: int, k_seen: int,
                grip: int, k, out, handled) -> None:
-    """Run the step of every robot that :func:`_free` handles: its state rows updated, its
-    action in ``out[b, i]``, ``handled[b, i]`` True; all others untouched.
+    """Run the step of every robot that :func:`_walk` or :func:`_waits` handles: its state rows
+    updated, its action in ``out[b, i]``, ``handled[b, i]`` True; all others untouched.
 
     ``inbox[b, i]`` counts the symbols its Python inbox holds; ``lx``, ``lb`` are the camera
     entries' x in the robot's frame and bearing (numpy's, as ``OnTerrain.leds`` computes them).
@@ -421,10 +469,11 @@ def free_walks(obs, floats, ints, leds, ground, inbox, lx, lb, cam_at: int, k_se
         for i in range(obs.shape[1]):
             handled[b, i] = False
             op = ints[b, i, S.OP]
-            if op != OP_PHOTOTAXIS and op != OP_RANDOM_WALK:
+            if op == OP_OTHER:
                 continue
             o = obs[b, i]
-            if inbox[b, i] > 0 or o[grip] > 0 or o[grip + 1] > 0:
+            waits = op == OP_OPEN_SLOT or op == OP_RECEIVE_RULE
+            if not waits and (inbox[b, i] > 0 or o[grip] > 0 or o[grip + 1] > 0):
                 continue  # connected, or symbols to drop: Python's
             f[:] = floats[b, i]
             n[:] = ints[b, i]
@@ -433,23 +482,12 @@ def free_walks(obs, floats, ints, leds, ground, inbox, lx, lb, cam_at: int, k_se
             act[:] = 0.0
             act[11] = -1.0
             act[12] = -1.0
-            n[S.NOTES] = 0  # nobody grips me
-            if n[S.FRESH]:
-                n[S.FRESH] = 0
-                n[S.FLAG_BITS] = 0
-            for s in range(4):
-                g[s] = int(np.rint(o[s]))
-            walk = op == OP_RANDOM_WALK
-            if not walk and _is_drop(g[FRONT]):
-                n[S.W_OVER_HOLE] = 1
-            cam = o[cam_at:cam_at + 4 * k_seen].reshape(k_seen, 4)
-            if not walk and n[S.W_MODE] == ENTITY and n[S.W_OVER_HOLE]:
-                if not _entity(o, g, f, n, row_leds, row_ground, act, k):
+            if waits:
+                if not _waits(o, op, inbox[b, i], grip, f, n, k):
                     continue
             else:
-                if not walk and n[S.W_MODE] == ENTITY:
-                    n[S.W_MODE], n[S.W_SET_OFF] = GO, 0  # it came apart before any hole: on alone
-                if not _free(o, g, walk, cam, lx[b, i], lb[b, i], f, n, row_leds, row_ground, act, k):
+                if not _walk(o, op, cam_at, k_seen, lx[b, i], lb[b, i], f, n, row_leds, row_ground, g,
+                             act, k):
                     continue
             act[2] = 1.0 if n[S.GRIPPER] else 0.0
             for s in range(8):

@@ -73,6 +73,11 @@ def frame(program: Program) -> list[int]:
     return [len(symbols) // 32, len(symbols) % 32, *symbols]
 
 
+_OPS = {"Phototaxis": fast.OP_PHOTOTAXIS, "RandomWalk": fast.OP_RANDOM_WALK,
+        "OpenConnSlot": fast.OP_OPEN_SLOT, "ReceiveRuleID": fast.OP_RECEIVE_RULE}
+"""Instructions the compiled steps know (``swarmenv.swarmorph.fast``)."""
+
+
 class ScriptController:
     """Runs SWARMORPH scripts on the ``assembly`` env, ``act(obs[B, R, O]) -> actions[B, R, 13]``,
     or on a terrain env (its config is a ``TerrainEnvConfig``), ``actions[B, R, 14]``.
@@ -176,7 +181,7 @@ class ScriptController:
         if robot.pc >= len(robot.code) or robot.code[robot.pc][0] != "do":
             return fast.OP_OTHER
         name = robot.code[robot.pc][1].name
-        return {"Phototaxis": fast.OP_PHOTOTAXIS, "RandomWalk": fast.OP_RANDOM_WALK}.get(name, fast.OP_OTHER)
+        return _OPS.get(name, fast.OP_OTHER)
 
     # ------------------------------------------------------------ the program
     def _step(self, robot: RobotView, o: np.ndarray, rng: np.random.Generator, world: int) -> np.ndarray:
