@@ -85,9 +85,9 @@ def test_the_views_read_and_write_the_store():
 
 
 def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched():
-    """Random free robots in every walk state, and robots waiting in ``OpenConnSlot()`` or
-    ``ReceiveRuleID()`` with random connections, on random readings: each step the kernel takes
-    gives Python's action and state; the rest it leaves as they were, for Python."""
+    """Random free robots in every walk state, and robots in ``OpenConnSlot()``,
+    ``ReceiveRuleID()`` or ``Connect()`` with random connections, on random readings: each
+    step the kernel takes gives Python's action and state; the rest it leaves as they were."""
     from swarmenv.sim.ground import LEFT_BAR, RIGHT_BAR
     from swarmenv.swarmorph import parse
     from swarmenv.swarmorph import state as S
@@ -96,9 +96,10 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     env = swarmenv.batched_env(ARENAS["scalable"], robots=n, lifetime=10)
     cfg = env.config
     rng = np.random.default_rng(12)
-    kinds = ["Phototaxis();", "RandomWalk();", "Phototaxis();", "OpenConnSlot(back);", "ReceiveRuleID();"]
-    scripts = [parse(kinds[i % 5]) for i in range(n)]
-    waiting = np.arange(n) % 5 >= 3
+    kinds = ["Phototaxis();", "RandomWalk();", "Phototaxis();", "OpenConnSlot(back);", "ReceiveRuleID();",
+             "Connect();"]
+    scripts = [parse(kinds[i % 6]) for i in range(n)]
+    waiting = np.arange(n) % 6 >= 3
     ctl = ScriptController(cfg, scripts, seed=3)
     ctl.reset(1)
     st = ctl.store
@@ -143,6 +144,11 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     st.ints[0, w, S.NOTES] = rng.choice([0, 0, 0, 1], len(w))
     st.floats[0, w, S.W_GOAL] = np.where(rng.random(len(w)) < 0.2, 0.0, rng.uniform(0, 200, len(w)))
     st.floats[0, w, S.W_TIME] = rng.uniform(0, 220, len(w))
+    c = np.nonzero(np.arange(n) % 6 == 5)[0]  # Connect(): mostly unconnected, on its way
+    obs[0, c, grip] = rng.random(len(c)) < 0.2
+    st.floats[0, c, S.UNSEEN] = rng.uniform(0, 25, len(c))
+    st.floats[0, c, S.TIMER] = rng.uniform(0, 45, len(c))
+    st.ints[0, c, S.COUNT] = rng.choice([0, 1], len(c))
     for i in w[rng.random(len(w)) < 0.2]:
         ctl.robots[0][i].inbox[:] = [5]
         st.inbox[0, i] = 1
@@ -154,12 +160,14 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     for a, v in before.items():
         getattr(st, a)[:] = v
     slow = np.array([ctl._step(ctl.robots[0][i], obs[0, i], ctl.rngs[0], 0) for i in range(n)])
-    assert 0.3 < handled.mean() < 0.95  # both ways, often
+    assert 0.25 < handled.mean() < 0.95  # both ways, often
     np.testing.assert_array_equal(fast[0, handled], slow[handled])
     for a in before:
         np.testing.assert_array_equal(after[a][0, handled], getattr(st, a)[0, handled])
         np.testing.assert_array_equal(after[a][0, ~handled], before[a][0, ~handled])
     mode = before["ints"][0, :, S.W_MODE]
     assert 0.1 < handled[waiting].mean() < 0.9
+    connecting = np.arange(n) % 6 == 5
+    assert 0.1 < handled[connecting].mean() < 0.9
     for m in ("go", "edge", "hole", "wait", "entity", "giveway"):  # every mode the kernel takes
         assert handled[mode == S.MODES.index(m)].any(), m

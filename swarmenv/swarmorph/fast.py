@@ -21,10 +21,10 @@ import numpy as np
 from swarmenv.sim.ground import FLOOR, HOLE, LEFT_BAR, PIPE, REFLECTIVE, RIGHT_BAR
 from swarmenv.swarmorph import state as S
 
-__all__ = ["OP_OPEN_SLOT", "OP_OTHER", "OP_PHOTOTAXIS", "OP_RANDOM_WALK", "OP_RECEIVE_RULE", "free_walks",
-           "params"]
+__all__ = ["OP_CONNECT", "OP_OPEN_SLOT", "OP_OTHER", "OP_PHOTOTAXIS", "OP_RANDOM_WALK", "OP_RECEIVE_RULE",
+           "free_walks", "params"]
 
-OP_OTHER, OP_PHOTOTAXIS, OP_RANDOM_WALK, OP_OPEN_SLOT, OP_RECEIVE_RULE = 0, 1, 2, 3, 4
+OP_OTHER, OP_PHOTOTAXIS, OP_RANDOM_WALK, OP_OPEN_SLOT, OP_RECEIVE_RULE, OP_CONNECT = 0, 1, 2, 3, 4, 5
 """What the instruction at a robot's program counter is, for the kernel."""
 
 RED, GREEN, BLUE = 1, 2, 3
@@ -42,17 +42,22 @@ CUE_FLAG = (S.WAIT_FLAGS.index("left-bridge-cue-detected"),
 # the numbers the kernel needs, in one float array
 (K_DT, K_MAX_SPEED, K_WHEEL_BASE, K_CRUISE, K_EDGE_SPEED, K_EDGE_TILT, K_BAR_EXIT, K_SENSOR_REACH,
  K_PAIR_SHIFT, K_FACE_TOL, K_TURN_RATE, K_BESIDE, K_YIELD_RANGE, K_YIELD_TIME, K_BLOCKED,
- K_OBJECT_AT, K_ENTITY_LIMIT, K_JAM_TIME, K_JAM_DECAY) = range(19)
+ K_OBJECT_AT, K_ENTITY_LIMIT, K_JAM_TIME, K_JAM_DECAY, K_CONNECT_PATIENCE, K_WAIT, K_RADIUS, K_STAND,
+ K_NEAR, K_REACH) = range(25)
 
 
-def params(dt: float, bot, behaviour, object_at: int) -> np.ndarray:
+def params(dt: float, bot, behaviour, object_at: int, wait: float) -> np.ndarray:
     """The kernel's numbers: the env's step, the s-bot's tracks, the terrain behaviour's fields,
-    where the object sensor is in an observation."""
+    where the object sensor is in an observation, the controller's wait for a slot that went."""
     p = behaviour
+    # sums as ScriptController._approach and _robot_ahead compute them, in the same order
+    stand, near = bot.radius + bot.grip_reach + 0.05, bot.radius + 0.05
+    reach = bot.radius + bot.grip_reach + bot.grip_tolerance
     return np.array([dt, bot.max_speed, bot.wheel_base, bot.cruise_speed, p.edge_speed, p.edge_tilt,
                      p.bar_exit, p.sensor_reach, p.pair_shift, p.face_tolerance, p.turn_rate,
                      p.beside_range, p.yield_range, p.yield_time, p.blocked, object_at,
-                     p.entity_limit, p.jam_time, p.jam_decay])
+                     p.entity_limit, p.jam_time, p.jam_decay, p.connect_patience, wait, bot.radius,
+                     stand, near, reach])
 
 
 @numba.njit(cache=True, inline="always")
@@ -404,18 +409,22 @@ def _entity(o, g, f, n, leds, ground, act, k) -> bool:
 
 
 @numba.njit(cache=True)
-def _waits(o, op: int, box: int, grip: int, f, n, k) -> bool:
-    """A step of ``OpenConnSlot()`` or ``ReceiveRuleID()`` that only goes on waiting, from
-    ``ScriptController._step``'s start (notifications, symbols) on; False where it hands over."""
+def _start(o, box: int, grip: int, n) -> bool:
+    """``ScriptController._step``'s start: notifications counted; False where a symbol arrives
+    or an inbox is to be cleared (Python's lists)."""
     if o[grip + 1] <= 0:
         n[S.NOTES] = 0
     elif o[grip + 3] > 0:
         n[S.NOTES] += 1
     if o[grip] <= 0:
-        if box > 0:
-            return False  # an inbox to clear: Python's list
-    elif o[grip + 2] > 0:
-        return False  # a symbol arrives
+        return box == 0
+    return not o[grip + 2] > 0
+
+
+@numba.njit(cache=True)
+def _waits(o, op: int, box: int, grip: int, f, n, k) -> bool:
+    """A step of ``OpenConnSlot()`` or ``ReceiveRuleID()`` that only goes on waiting, from
+    past the step's start; False where it hands over."""
     if n[S.FRESH]:
         return False  # the first step lights the slot and counts: Python's
     if op == OP_RECEIVE_RULE:
@@ -428,6 +437,98 @@ def _waits(o, op: int, box: int, grip: int, f, n, k) -> bool:
     if o[grip] > 0:
         f[S.W_TIME] = 0.0
     return f[S.W_TIME] <= f[S.W_GOAL]
+
+
+@numba.njit(cache=True)
+def _connect(o, cam, grip: int, f, n, leds, act, k) -> bool:
+    """``Connect()`` (``ScriptController._do`` and ``_approach``) short of gripping, of giving up
+    and of wandering (its draws); False where it hands over."""
+    if o[grip] > 0:  # connected: the statement ends
+        return False
+    if n[S.FRESH]:
+        n[S.FRESH] = 0
+        f[S.UNSEEN] = 0.0
+    elif f[S.UNSEEN] > k[K_CONNECT_PATIENCE]:
+        return False
+    for s in range(8):
+        leds[s] = BLUE
+    gx = gy = 0.0
+    seen = False
+    for j in range(cam.shape[0]):  # the closest green LED
+        if cam[j, 0] > 0 and cam[j, 3] == GREEN:
+            gx, gy = cam[j, 1] * math.cos(cam[j, 2]), cam[j, 1] * math.sin(cam[j, 2])
+            seen = True
+            break
+    if not seen:
+        n[S.GRIPPER] = 0
+        f[S.UNSEEN] += k[K_DT]
+        return not f[S.UNSEEN] > k[K_WAIT]  # past its wait it wanders: Python's
+    f[S.UNSEEN] = 0.0
+    g0, g2, g3 = int(np.rint(o[0])), int(np.rint(o[2])), int(np.rint(o[3]))
+    if _is_drop(g0) or _is_drop(g2) or _is_drop(g3):  # OnTerrain.steer_clear
+        f[S.LEG] = 0.0
+        _still(act)
+        _wheels(act, 0.0, -2.0 if _is_drop(g2) else 2.0, k)
+        n[S.GRIPPER], n[S.COUNT] = 0, 0
+        return True
+    # the slot's outward direction: away from the middle of its two nearest red ring neighbours
+    d0 = d1 = math.inf
+    ax = ay = bx = by = 0.0
+    ring = 0
+    for j in range(cam.shape[0]):
+        if cam[j, 0] > 0 and cam[j, 3] == RED:
+            px, py = cam[j, 1] * math.cos(cam[j, 2]), cam[j, 1] * math.sin(cam[j, 2])
+            dx, dy = px - gx, py - gy
+            d = math.sqrt(dx * dx + dy * dy)
+            if d > 0.02 and d < 0.06:
+                ring += 1
+                if d < d0:
+                    d1, bx, by = d0, ax, ay
+                    d0, ax, ay = d, px, py
+                elif d < d1:
+                    d1, bx, by = d, px, py
+    if ring >= 2:
+        ox, oy = gx - (ax + bx) / 2.0, gy - (ay + by) / 2.0
+    else:
+        ox, oy = -gx, -gy
+    norm = max(math.sqrt(ox * ox + oy * oy), 1e-9)
+    ox, oy = ox / norm, oy / norm
+    sx, sy = gx + k[K_STAND] * ox, gy + k[K_STAND] * oy
+    to_stand = math.sqrt(sx * sx + sy * sy)
+    n[S.GRIPPER] = 0
+    f[S.TIMER] += k[K_DT]
+    if f[S.TIMER] > 40.0:
+        return False  # this slot has not worked out for a while: it wanders, Python's
+    if n[S.COUNT] == 0 and to_stand > 0.02:
+        best = math.inf  # another free robot (blue) nearer the slot: let it go first
+        for j in range(cam.shape[0]):
+            if cam[j, 0] > 0 and cam[j, 3] == BLUE:
+                px, py = cam[j, 1] * math.cos(cam[j, 2]), cam[j, 1] * math.sin(cam[j, 2])
+                dx, dy = px - sx, py - sy
+                best = min(best, math.sqrt(dx * dx + dy * dy))
+        if best + k[K_RADIUS] < to_stand - 0.05:
+            _wheels(act, 0.0, 0.0, k)
+            return True
+        ahead = False
+        for j in range(cam.shape[0]):
+            if cam[j, 0] > 0 and cam[j, 1] < k[K_NEAR] and abs(cam[j, 2]) < math.pi / 2:
+                ahead = True
+        if o[6] > 0.75 and ahead:  # someone in the way: give way
+            _wheels(act, 0.0, 2.0 * (1.0 if o[13] + o[12] >= o[7] + o[8] else -1.0), k)
+            return True
+        heading = math.atan2(sy, sx)
+        fwd = k[K_CRUISE] if abs(heading) < 0.6 else 0.0
+        _wheels(act, min(fwd, to_stand), _clip(3.0 * heading, -3.0, 3.0), k)
+        return True
+    n[S.COUNT] = 1  # lined up: drive in head-on
+    heading = math.atan2(gy, gx)
+    fwd = 0.4 * k[K_CRUISE] if abs(heading) < 0.3 else 0.0
+    _wheels(act, fwd, _clip(3.0 * heading, -3.0, 3.0), k)
+    dist = math.sqrt(gx * gx + gy * gy)
+    n[S.GRIPPER] = 1 if dist < k[K_REACH] + 0.01 and abs(heading) < 0.25 else 0
+    if dist > 0.2:
+        n[S.COUNT] = 0
+    return True
 
 
 @numba.njit(cache=True)
@@ -453,8 +554,9 @@ def _walk(o, op: int, cam_at: int, k_seen: int, lx, lb, f, n, row_leds, row_grou
 @numba.njit(cache=True)
 def free_walks(obs, floats, ints, leds, ground, inbox, lx, lb, cam_at: int, k_seen: int,
                grip: int, k, out, handled) -> None:
-    """Run the step of every robot that :func:`_walk` or :func:`_waits` handles: its state rows
-    updated, its action in ``out[b, i]``, ``handled[b, i]`` True; all others untouched.
+    """Run the step of every robot that :func:`_walk`, :func:`_connect` or :func:`_waits`
+    handles: its state rows updated, its action in ``out[b, i]``, ``handled[b, i]`` True; all
+    others untouched.
 
     ``inbox[b, i]`` counts the symbols its Python inbox holds; ``lx``, ``lb`` are the camera
     entries' x in the robot's frame and bearing (numpy's, as ``OnTerrain.leds`` computes them).
@@ -472,8 +574,8 @@ def free_walks(obs, floats, ints, leds, ground, inbox, lx, lb, cam_at: int, k_se
             if op == OP_OTHER:
                 continue
             o = obs[b, i]
-            waits = op == OP_OPEN_SLOT or op == OP_RECEIVE_RULE
-            if not waits and (inbox[b, i] > 0 or o[grip] > 0 or o[grip + 1] > 0):
+            walks = op == OP_PHOTOTAXIS or op == OP_RANDOM_WALK
+            if walks and (inbox[b, i] > 0 or o[grip] > 0 or o[grip + 1] > 0):
                 continue  # connected, or symbols to drop: Python's
             f[:] = floats[b, i]
             n[:] = ints[b, i]
@@ -482,13 +584,18 @@ def free_walks(obs, floats, ints, leds, ground, inbox, lx, lb, cam_at: int, k_se
             act[:] = 0.0
             act[11] = -1.0
             act[12] = -1.0
-            if waits:
-                if not _waits(o, op, inbox[b, i], grip, f, n, k):
-                    continue
-            else:
+            if walks:
                 if not _walk(o, op, cam_at, k_seen, lx[b, i], lb[b, i], f, n, row_leds, row_ground, g,
                              act, k):
                     continue
+            elif not _start(o, inbox[b, i], grip, n):
+                continue
+            elif op == OP_CONNECT:
+                if not _connect(o, o[cam_at:cam_at + 4 * k_seen].reshape(k_seen, 4), grip, f, n, row_leds,
+                                act, k):
+                    continue
+            elif not _waits(o, op, inbox[b, i], grip, f, n, k):
+                continue
             act[2] = 1.0 if n[S.GRIPPER] else 0.0
             for s in range(8):
                 act[3 + s] = row_leds[s]

@@ -30,6 +30,17 @@ def _lit(cam: np.ndarray, colour: int, first: bool = False) -> np.ndarray:
     return np.array([[r * math.cos(b), r * math.sin(b)] for _, r, b, _ in cam[hit]]).reshape(-1, 2)
 
 
+def _norm(v: np.ndarray) -> float:
+    """Length of a point ``[2]``, as the compiled steps compute it (``np.linalg.norm`` may
+    round its dot product otherwise)."""
+    return math.sqrt(float(v[0]) * float(v[0]) + float(v[1]) * float(v[1]))
+
+
+def _norms(v: np.ndarray) -> np.ndarray:
+    """Lengths of points ``[m, 2]``, as :func:`_norm`."""
+    return np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1])
+
+
 def compile_program(program: Program) -> list[tuple]:
     """Flat code: ``("do", Command)``, ``("jump", pc)``, ``("unless", Condition, pc)`` (jump
     when the condition is false); labels resolve to the index of what follows them."""
@@ -74,7 +85,8 @@ def frame(program: Program) -> list[int]:
 
 
 _OPS = {"Phototaxis": fast.OP_PHOTOTAXIS, "RandomWalk": fast.OP_RANDOM_WALK,
-        "OpenConnSlot": fast.OP_OPEN_SLOT, "ReceiveRuleID": fast.OP_RECEIVE_RULE}
+        "OpenConnSlot": fast.OP_OPEN_SLOT, "ReceiveRuleID": fast.OP_RECEIVE_RULE,
+        "Connect": fast.OP_CONNECT, "SearchForConnSlot": fast.OP_CONNECT}
 """Instructions the compiled steps know (``swarmenv.swarmorph.fast``)."""
 
 
@@ -120,7 +132,7 @@ class ScriptController:
                         if isinstance(config, TerrainEnvConfig) else None)
         self.action_size = 14 if self.terrain is not None else 13
         if self.terrain is not None:
-            self._kernel = fast.params(config.dt, config.bot, self.terrain.p, self.terrain.obj)
+            self._kernel = fast.params(config.dt, config.bot, self.terrain.p, self.terrain.obj, wait)
         self.robots: list[list[RobotView]] | None = None
 
     def reset(self, n_worlds: int) -> None:
@@ -149,6 +161,10 @@ class ScriptController:
         if obs.shape[-1] != self.config.obs_size:
             raise ValueError(f"observations of {obs.shape[-1]} values, but the config's env gives "
                              f"{self.config.obs_size}")
+        if self.terrain is not None:
+            # in double precision, as the compiled steps compute: a float32 row would make the
+            # Python steps' geometry float32 (NumPy's promotion), a few ulps apart from theirs
+            obs = np.ascontiguousarray(obs, dtype=np.float64)
         out = np.zeros((*obs.shape[:2], self.action_size))
         out[..., 11:13] = -1.0
         if self.terrain is not None and self.compiled:
@@ -165,7 +181,6 @@ class ScriptController:
 
     def _compiled_steps(self, obs: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Free robots' walks by the kernel; which robots ``[B, R]`` it stepped."""
-        obs = np.ascontiguousarray(obs, dtype=np.float64)
         cam = obs[..., self._cam].reshape(*obs.shape[:2], -1, 4)
         x, y = cam[..., 1] * np.cos(cam[..., 2]), cam[..., 1] * np.sin(cam[..., 2])
         handled = np.zeros(obs.shape[:2], dtype=bool)
@@ -419,16 +434,16 @@ class ScriptController:
         # the slot's outward direction: away from the middle of its two ring neighbours (red:
         # the slot's robot is in a structure; free robots crowding round are blue)
         pts = _lit(cam, RED)
-        d = np.linalg.norm(pts - g, axis=1)
+        d = _norms(pts - g)
         ring = pts[(d > 0.02) & (d < 0.06)]
         if len(ring) >= 2:
-            near = ring[np.argsort(np.linalg.norm(ring - g, axis=1))[:2]]
+            near = ring[np.argsort(_norms(ring - g))[:2]]
             out = g - near.mean(0)
         else:
             out = -g
-        out = out / max(float(np.linalg.norm(out)), 1e-9)
+        out = out / max(_norm(out), 1e-9)
         stand = g + (bot.radius + bot.grip_reach + 0.05) * out  # in front of the slot
-        to_stand = float(np.linalg.norm(stand))
+        to_stand = _norm(stand)
         robot.gripper = False
         robot.timer += self.config.dt
         if robot.timer > 40.0:  # this slot has not worked out for a while: wander a bit
@@ -439,7 +454,7 @@ class ScriptController:
         if robot.count == 0 and to_stand > 0.02:
             # another free robot (blue) already nearer the slot: let it go first
             blue = _lit(cam, BLUE)
-            if len(blue) and np.min(np.linalg.norm(blue - stand, axis=1)) + bot.radius < to_stand - 0.05:
+            if len(blue) and np.min(_norms(blue - stand)) + bot.radius < to_stand - 0.05:
                 self._wheels(action, 0.0, 0.0)
                 return
             prox = o[6:14]
@@ -457,7 +472,7 @@ class ScriptController:
         self._wheels(action, fwd, float(np.clip(3.0 * heading, -3, 3)))
         # close the gripper only with the slot right at the tip, or a push would grip askew
         reach = bot.radius + bot.grip_reach + bot.grip_tolerance
-        robot.gripper = float(np.linalg.norm(g)) < reach + 0.01 and abs(heading) < 0.25
-        if float(np.linalg.norm(g)) > 0.2:  # lost it: line up again
+        robot.gripper = _norm(g) < reach + 0.01 and abs(heading) < 0.25
+        if _norm(g) > 0.2:  # lost it: line up again
             robot.count = 0
 
