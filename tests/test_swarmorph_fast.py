@@ -144,6 +144,16 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     st.ints[0, w, S.NOTES] = rng.choice([0, 0, 0, 1], len(w))
     st.floats[0, w, S.W_GOAL] = np.where(rng.random(len(w)) < 0.2, 0.0, rng.uniform(0, 200, len(w)))
     st.floats[0, w, S.W_TIME] = rng.uniform(0, 220, len(w))
+    e = np.nonzero(np.arange(n) % 6 == 2)[0]  # Phototaxis() in an entity, some of them
+    obs[0, e, grip] = rng.random(len(e)) < 0.4
+    obs[0, e, grip + 1] = rng.choice([0, 0, 1], len(e))
+    obs[0, e, grip + 3] = rng.random(len(e)) < 0.3
+    st.ints[0, e, S.NOTES] = rng.random(len(e)) < 0.3
+    near = rng.random(len(e)) < 0.5  # an LED at my gripper's tip: the gripped robot's
+    cam[0, e[near], 0, 0] = 1.0
+    cam[0, e[near], 0, 1] = cfg.bot.radius + cfg.bot.grip_reach + rng.uniform(-0.03, 0.03, near.sum())
+    cam[0, e[near], 0, 2] = rng.uniform(-0.3, 0.3, near.sum())
+    cam[0, e[near], 0, 3] = rng.choice([1, 3], near.sum())
     c = np.nonzero(np.arange(n) % 6 == 5)[0]  # Connect(): mostly unconnected, on its way
     obs[0, c, grip] = rng.random(len(c)) < 0.2
     st.floats[0, c, S.UNSEEN] = rng.uniform(0, 25, len(c))
@@ -167,7 +177,9 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
         np.testing.assert_array_equal(after[a][0, ~handled], before[a][0, ~handled])
     mode = before["ints"][0, :, S.W_MODE]
     assert 0.1 < handled[waiting].mean() < 0.9
-    connecting = np.arange(n) % 6 == 5
-    assert 0.1 < handled[connecting].mean() < 0.9
+    assert 0.1 < handled[np.arange(n) % 6 == 5].mean() < 0.9  # Connect()
+    entity = np.zeros(n, dtype=bool)
+    entity[e] = (obs[0, e, grip] > 0) | (obs[0, e, grip + 1] > 0)
+    assert handled[entity].mean() > 0.1 and not handled[entity].all()
     for m in ("go", "edge", "hole", "wait", "entity", "giveway"):  # every mode the kernel takes
         assert handled[mode == S.MODES.index(m)].any(), m

@@ -43,7 +43,7 @@ CUE_FLAG = (S.WAIT_FLAGS.index("left-bridge-cue-detected"),
 (K_DT, K_MAX_SPEED, K_WHEEL_BASE, K_CRUISE, K_EDGE_SPEED, K_EDGE_TILT, K_BAR_EXIT, K_SENSOR_REACH,
  K_PAIR_SHIFT, K_FACE_TOL, K_TURN_RATE, K_BESIDE, K_YIELD_RANGE, K_YIELD_TIME, K_BLOCKED,
  K_OBJECT_AT, K_ENTITY_LIMIT, K_JAM_TIME, K_JAM_DECAY, K_CONNECT_PATIENCE, K_WAIT, K_RADIUS, K_STAND,
- K_NEAR, K_REACH) = range(25)
+ K_NEAR, K_REACH, K_TIP, K_PARENT_REACH) = range(27)
 
 
 def params(dt: float, bot, behaviour, object_at: int, wait: float) -> np.ndarray:
@@ -57,7 +57,7 @@ def params(dt: float, bot, behaviour, object_at: int, wait: float) -> np.ndarray
                      p.bar_exit, p.sensor_reach, p.pair_shift, p.face_tolerance, p.turn_rate,
                      p.beside_range, p.yield_range, p.yield_time, p.blocked, object_at,
                      p.entity_limit, p.jam_time, p.jam_decay, p.connect_patience, wait, bot.radius,
-                     stand, near, reach])
+                     stand, near, reach, bot.radius + bot.grip_reach, p.parent_reach])
 
 
 @numba.njit(cache=True, inline="always")
@@ -387,12 +387,31 @@ def _go(o, g, walk: bool, light: float, band: bool, f, n, act, k) -> bool:
 
 
 @numba.njit(cache=True)
-def _entity(o, g, f, n, leds, ground, act, k) -> bool:
-    """``OnTerrain._entity`` for a robot that grips none and that none grips (its entity came
-    apart over a hole): on toward the light until the hole is crossed; False where it ends."""
+def _parent_colour(cam, lx, ly, k) -> int:
+    """``OnTerrain.parent_colour``: the colour of the lit LED nearest my gripper's tip, 0 if
+    none is within ``parent_reach``."""
+    best, colour = math.inf, 0
+    for j in range(cam.shape[0]):
+        if cam[j, 0] > 0:
+            dx, dy = lx[j] - k[K_TIP], ly[j] - 0.0
+            d = math.sqrt(dx * dx + dy * dy)
+            if d < best:
+                best, colour = d, int(cam[j, 3])
+    return colour if best <= k[K_PARENT_REACH] else 0
+
+
+@numba.njit(cache=True)
+def _entity(o, g, grip: int, box: int, cam, lx, ly, f, n, leds, ground, act, k) -> bool:
+    """``OnTerrain._entity``: a robot in an entity (or one that came apart over a hole) drives
+    toward the light as one with it; False where it ends, or a rule id is to be read."""
     n[S.W_MODE] = ENTITY
     _still(act)
-    n[S.W_SET_OFF] = 1
+    if n[S.NOTES] > 0 or (o[grip] > 0 and box > 0):
+        return False  # told the task is done, or sent new instructions
+    if not n[S.W_SET_OFF]:
+        if o[grip] > 0 and _parent_colour(cam, lx, ly, k) != BLUE:
+            return True  # wait for the robot I grip to set off
+        n[S.W_SET_OFF] = 1
     for s in range(8):
         leds[s] = BLUE
     f[S.W_TIME] += k[K_DT]
@@ -400,7 +419,7 @@ def _entity(o, g, f, n, leds, ground, act, k) -> bool:
     band = _band_end(ground, g, light, True) and not n[S.W_OVER_HOLE]
     clear = not (_is_drop(g[0]) or _is_drop(g[1]) or _is_drop(g[2]) or _is_drop(g[3]))
     crossed = n[S.W_OVER_HOLE] and clear
-    if crossed or band:
+    if o[grip + 1] <= 0 and (crossed or band):
         return False
     if f[S.W_TIME] > k[K_ENTITY_LIMIT] and clear:
         return False
@@ -532,34 +551,43 @@ def _connect(o, cam, grip: int, f, n, leds, act, k) -> bool:
 
 
 @numba.njit(cache=True)
-def _walk(o, op: int, cam_at: int, k_seen: int, lx, lb, f, n, row_leds, row_ground, g, act, k) -> bool:
-    """A free robot's step of ``Phototaxis()`` or ``RandomWalk()``; False where it hands over."""
-    n[S.NOTES] = 0  # nobody grips me
+def _walk(o, op: int, box: int, grip: int, cam_at: int, k_seen: int, lx, ly, lb, f, n, row_leds,
+          row_ground, g, act, k) -> bool:
+    """A step of ``Phototaxis()`` (a free robot's, or an entity's) or ``RandomWalk()`` (a free
+    robot's); False where it hands over."""
+    connected = o[grip] > 0 or o[grip + 1] > 0
+    walk = op == OP_RANDOM_WALK
+    if walk and connected:
+        return False
     if n[S.FRESH]:
         n[S.FRESH] = 0
         n[S.FLAG_BITS] = 0
     for s in range(4):
         g[s] = int(np.rint(o[s]))
-    walk = op == OP_RANDOM_WALK
-    if not walk and _is_drop(g[FRONT]):
-        n[S.W_OVER_HOLE] = 1
+    if not walk:  # an entity is over a hole with any sensor above one; a free robot meets one ahead
+        if connected:
+            if _is_drop(g[0]) or _is_drop(g[1]) or _is_drop(g[2]) or _is_drop(g[3]):
+                n[S.W_OVER_HOLE] = 1
+        elif _is_drop(g[FRONT]):
+            n[S.W_OVER_HOLE] = 1
     cam = o[cam_at:cam_at + 4 * k_seen].reshape(k_seen, 4)
-    if not walk and n[S.W_MODE] == ENTITY and n[S.W_OVER_HOLE]:
-        return _entity(o, g, f, n, row_leds, row_ground, act, k)
+    if not walk and (connected or (n[S.W_MODE] == ENTITY and n[S.W_OVER_HOLE])):
+        return _entity(o, g, grip, box, cam, lx, ly, f, n, row_leds, row_ground, act, k)
     if not walk and n[S.W_MODE] == ENTITY:
         n[S.W_MODE], n[S.W_SET_OFF] = GO, 0  # it came apart before any hole: on alone
     return _free(o, g, walk, cam, lx, lb, f, n, row_leds, row_ground, act, k)
 
 
 @numba.njit(cache=True)
-def free_walks(obs, floats, ints, leds, ground, inbox, lx, lb, cam_at: int, k_seen: int,
+def free_walks(obs, floats, ints, leds, ground, inbox, lx, ly, lb, cam_at: int, k_seen: int,
                grip: int, k, out, handled) -> None:
     """Run the step of every robot that :func:`_walk`, :func:`_connect` or :func:`_waits`
     handles: its state rows updated, its action in ``out[b, i]``, ``handled[b, i]`` True; all
     others untouched.
 
-    ``inbox[b, i]`` counts the symbols its Python inbox holds; ``lx``, ``lb`` are the camera
-    entries' x in the robot's frame and bearing (numpy's, as ``OnTerrain.leds`` computes them).
+    ``inbox[b, i]`` counts the symbols its Python inbox holds; ``lx``, ``ly``, ``lb`` are the
+    camera entries' x, y in the robot's frame and bearing (numpy's, as ``OnTerrain.leds``
+    computes them).
     """
     f = np.empty(floats.shape[2])
     n = np.empty(ints.shape[2], dtype=np.int64)
@@ -575,8 +603,6 @@ def free_walks(obs, floats, ints, leds, ground, inbox, lx, lb, cam_at: int, k_se
                 continue
             o = obs[b, i]
             walks = op == OP_PHOTOTAXIS or op == OP_RANDOM_WALK
-            if walks and (inbox[b, i] > 0 or o[grip] > 0 or o[grip + 1] > 0):
-                continue  # connected, or symbols to drop: Python's
             f[:] = floats[b, i]
             n[:] = ints[b, i]
             row_leds[:] = leds[b, i]
@@ -584,12 +610,12 @@ def free_walks(obs, floats, ints, leds, ground, inbox, lx, lb, cam_at: int, k_se
             act[:] = 0.0
             act[11] = -1.0
             act[12] = -1.0
-            if walks:
-                if not _walk(o, op, cam_at, k_seen, lx[b, i], lb[b, i], f, n, row_leds, row_ground, g,
-                             act, k):
-                    continue
-            elif not _start(o, inbox[b, i], grip, n):
+            if not _start(o, inbox[b, i], grip, n):
                 continue
+            if walks:
+                if not _walk(o, op, inbox[b, i], grip, cam_at, k_seen, lx[b, i], ly[b, i], lb[b, i], f, n,
+                             row_leds, row_ground, g, act, k):
+                    continue
             elif op == OP_CONNECT:
                 if not _connect(o, o[cam_at:cam_at + 4 * k_seen].reshape(k_seen, 4), grip, f, n, row_leds,
                                 act, k):

@@ -185,7 +185,7 @@ class ScriptController:
         x, y = cam[..., 1] * np.cos(cam[..., 2]), cam[..., 1] * np.sin(cam[..., 2])
         handled = np.zeros(obs.shape[:2], dtype=bool)
         s = self.store
-        fast.free_walks(obs, s.floats, s.ints, s.leds, s.ground, s.inbox, x, np.arctan2(y, x),
+        fast.free_walks(obs, s.floats, s.ints, s.leds, s.ground, s.inbox, x, y, np.arctan2(y, x),
                         self._cam.start, self.config.camera_seen, self._grip, self._kernel, out,
                         handled)
         return handled
