@@ -86,7 +86,7 @@ def test_the_views_read_and_write_the_store():
 
 def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched():
     """Random free robots in every walk state, and robots in ``OpenConnSlot()``,
-    ``ReceiveRuleID()`` or ``Connect()`` with random connections, on random readings: each
+    ``ReceiveRuleID()``, ``Connect()`` or ``Retreat()`` with random connections, on random readings: each
     step the kernel takes gives Python's action and state; the rest it leaves as they were."""
     from swarmenv.sim.ground import LEFT_BAR, RIGHT_BAR
     from swarmenv.swarmorph import parse
@@ -97,8 +97,8 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     cfg = env.config
     rng = np.random.default_rng(12)
     kinds = ["Phototaxis();", "RandomWalk();", "Phototaxis();", "OpenConnSlot(back);", "ReceiveRuleID();",
-             "Connect();"]
-    scripts = [parse(kinds[i % 6]) for i in range(n)]
+             "Connect();", "Retreat();"]
+    scripts = [parse(kinds[i % 6]) if i % 13 else parse(kinds[6]) for i in range(n)]
     waiting = np.arange(n) % 6 >= 3
     ctl = ScriptController(cfg, scripts, seed=3)
     ctl.reset(1)
@@ -154,6 +154,8 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     cam[0, e[near], 0, 1] = cfg.bot.radius + cfg.bot.grip_reach + rng.uniform(-0.03, 0.03, near.sum())
     cam[0, e[near], 0, 2] = rng.uniform(-0.3, 0.3, near.sum())
     cam[0, e[near], 0, 3] = rng.choice([1, 3], near.sum())
+    r = np.nonzero(np.arange(n) % 13 == 0)[0]  # Retreat(): most within its time limit
+    st.floats[0, r, S.W_TIME] = rng.uniform(0, 25, len(r))
     c = np.nonzero(np.arange(n) % 6 == 5)[0]  # Connect(): mostly unconnected, on its way
     obs[0, c, grip] = rng.random(len(c)) < 0.2
     st.floats[0, c, S.UNSEEN] = rng.uniform(0, 25, len(c))
@@ -178,6 +180,7 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     mode = before["ints"][0, :, S.W_MODE]
     assert 0.1 < handled[waiting].mean() < 0.9
     assert 0.1 < handled[np.arange(n) % 6 == 5].mean() < 0.9  # Connect()
+    assert 0.1 < handled[np.arange(n) % 13 == 0].mean() < 0.9  # Retreat()
     entity = np.zeros(n, dtype=bool)
     entity[e] = (obs[0, e, grip] > 0) | (obs[0, e, grip + 1] > 0)
     assert handled[entity].mean() > 0.1 and not handled[entity].all()

@@ -22,9 +22,9 @@ from swarmenv.sim.ground import FLOOR, HOLE, LEFT_BAR, PIPE, REFLECTIVE, RIGHT_B
 from swarmenv.swarmorph import state as S
 
 __all__ = ["OP_CONNECT", "OP_OPEN_SLOT", "OP_OTHER", "OP_PHOTOTAXIS", "OP_RANDOM_WALK", "OP_RECEIVE_RULE",
-           "free_walks", "params"]
+           "OP_RETREAT", "free_walks", "params"]
 
-OP_OTHER, OP_PHOTOTAXIS, OP_RANDOM_WALK, OP_OPEN_SLOT, OP_RECEIVE_RULE, OP_CONNECT = 0, 1, 2, 3, 4, 5
+OP_OTHER, OP_PHOTOTAXIS, OP_RANDOM_WALK, OP_OPEN_SLOT, OP_RECEIVE_RULE, OP_CONNECT, OP_RETREAT = range(7)
 """What the instruction at a robot's program counter is, for the kernel."""
 
 RED, GREEN, BLUE = 1, 2, 3
@@ -43,7 +43,7 @@ CUE_FLAG = (S.WAIT_FLAGS.index("left-bridge-cue-detected"),
 (K_DT, K_MAX_SPEED, K_WHEEL_BASE, K_CRUISE, K_EDGE_SPEED, K_EDGE_TILT, K_BAR_EXIT, K_SENSOR_REACH,
  K_PAIR_SHIFT, K_FACE_TOL, K_TURN_RATE, K_BESIDE, K_YIELD_RANGE, K_YIELD_TIME, K_BLOCKED,
  K_OBJECT_AT, K_ENTITY_LIMIT, K_JAM_TIME, K_JAM_DECAY, K_CONNECT_PATIENCE, K_WAIT, K_RADIUS, K_STAND,
- K_NEAR, K_REACH, K_TIP, K_PARENT_REACH) = range(27)
+ K_NEAR, K_REACH, K_TIP, K_PARENT_REACH, K_RETREAT_LIMIT) = range(28)
 
 
 def params(dt: float, bot, behaviour, object_at: int, wait: float) -> np.ndarray:
@@ -57,7 +57,7 @@ def params(dt: float, bot, behaviour, object_at: int, wait: float) -> np.ndarray
                      p.bar_exit, p.sensor_reach, p.pair_shift, p.face_tolerance, p.turn_rate,
                      p.beside_range, p.yield_range, p.yield_time, p.blocked, object_at,
                      p.entity_limit, p.jam_time, p.jam_decay, p.connect_patience, wait, bot.radius,
-                     stand, near, reach, bot.radius + bot.grip_reach, p.parent_reach])
+                     stand, near, reach, bot.radius + bot.grip_reach, p.parent_reach, p.retreat_limit])
 
 
 @numba.njit(cache=True, inline="always")
@@ -428,6 +428,26 @@ def _entity(o, g, grip: int, box: int, cam, lx, ly, f, n, leds, ground, act, k) 
 
 
 @numba.njit(cache=True)
+def _retreat(o, f, n, act, k) -> bool:
+    """``Retreat()`` (``OnTerrain.retreat`` with no time): away from the light while a sensor
+    reads reflective floor, standing while the way is blocked; False where it ends."""
+    n[S.FRESH] = 0
+    n[S.GRIPPER] = 0
+    f[S.W_TIME] += k[K_DT]
+    _still(act)
+    if f[S.W_TIME] > k[K_RETREAT_LIMIT]:
+        return False
+    if not (_is_shiny(int(np.rint(o[0]))) or _is_shiny(int(np.rint(o[1]))) or _is_shiny(int(np.rint(o[2])))
+            or _is_shiny(int(np.rint(o[3])))):
+        return False
+    way = _wrap(math.atan2(o[5], o[4]) + math.pi)
+    if _is_drop(int(np.rint(o[_lead(way)]))):
+        return False
+    _glide_clear(o, act, way, k[K_CRUISE], k)
+    return True
+
+
+@numba.njit(cache=True)
 def _start(o, box: int, grip: int, n) -> bool:
     """``ScriptController._step``'s start: notifications counted; False where a symbol arrives
     or an inbox is to be cleared (Python's lists)."""
@@ -581,9 +601,9 @@ def _walk(o, op: int, box: int, grip: int, cam_at: int, k_seen: int, lx, ly, lb,
 @numba.njit(cache=True)
 def free_walks(obs, floats, ints, leds, ground, inbox, lx, ly, lb, cam_at: int, k_seen: int,
                grip: int, k, out, handled) -> None:
-    """Run the step of every robot that :func:`_walk`, :func:`_connect` or :func:`_waits`
-    handles: its state rows updated, its action in ``out[b, i]``, ``handled[b, i]`` True; all
-    others untouched.
+    """Run the step of every robot that :func:`_walk`, :func:`_connect`, :func:`_retreat` or
+    :func:`_waits` handles: its state rows updated, its action in ``out[b, i]``,
+    ``handled[b, i]`` True; all others untouched.
 
     ``inbox[b, i]`` counts the symbols its Python inbox holds; ``lx``, ``ly``, ``lb`` are the
     camera entries' x, y in the robot's frame and bearing (numpy's, as ``OnTerrain.leds``
@@ -615,6 +635,9 @@ def free_walks(obs, floats, ints, leds, ground, inbox, lx, ly, lb, cam_at: int, 
             if walks:
                 if not _walk(o, op, inbox[b, i], grip, cam_at, k_seen, lx[b, i], ly[b, i], lb[b, i], f, n,
                              row_leds, row_ground, g, act, k):
+                    continue
+            elif op == OP_RETREAT:
+                if not _retreat(o, f, n, act, k):
                     continue
             elif op == OP_CONNECT:
                 if not _connect(o, o[cam_at:cam_at + 4 * k_seen].reshape(k_seen, 4), grip, f, n, row_leds,

@@ -195,8 +195,10 @@ class ScriptController:
         """What the kernel makes of the instruction at the robot's program counter."""
         if robot.pc >= len(robot.code) or robot.code[robot.pc][0] != "do":
             return fast.OP_OTHER
-        name = robot.code[robot.pc][1].name
-        return _OPS.get(name, fast.OP_OTHER)
+        cmd = robot.code[robot.pc][1]
+        if cmd.name == "Retreat":  # the kernel backs off reflective floor; a timed retreat is Python's
+            return fast.OP_RETREAT if not cmd.args else fast.OP_OTHER
+        return _OPS.get(cmd.name, fast.OP_OTHER)
 
     # ------------------------------------------------------------ the program
     def _step(self, robot: RobotView, o: np.ndarray, rng: np.random.Generator, world: int) -> np.ndarray:
