@@ -337,7 +337,8 @@ def _go(o, g, walk: bool, light: float, band: bool, f, n, act, k) -> bool:
         away = _wrap(light + math.pi)
         lead = _lead(light)
         beyond = _is_shiny(g[TRAIL[lead]]) and not _is_shiny(g[lead])
-        if (_is_shiny(g[BACK]) or beyond) and _glide_clear(o, act, away, k[K_CRUISE], k):
+        drop = _is_drop(g[0]) or _is_drop(g[1]) or _is_drop(g[2]) or _is_drop(g[3])
+        if (_is_shiny(g[BACK]) or beyond) and not drop and _glide_clear(o, act, away, k[K_CRUISE], k):
             return True  # on it, or met from beyond: off it, or back across it, away from the light
         if not f[S.W_TURN]:  # turn toward the freer side, and keep turning that way until off it
             crowd = (o[11] + o[12] + o[13]) - (o[7] + o[8] + o[9])  # right − left

@@ -357,9 +357,10 @@ class OnTerrain:
             away = _wrap(self.light(o) + math.pi)
             lead = _lead(self.light(o))
             beyond = g[(BACK, FRONT, RIGHT, LEFT)[lead]] in SHINY and g[lead] not in SHINY
-            if (g[BACK] in SHINY or beyond) and self._glide_clear(o, action, away, self.bot.cruise_speed):
+            if ((g[BACK] in SHINY or beyond) and not IS_DROP[g].any()
+                    and self._glide_clear(o, action, away, self.bot.cruise_speed)):
                 # on it, or met from beyond (the light's side): get off it, or back across it,
-                # away from the light
+                # away from the light (not over the bridged hole behind it, though)
                 return None
             if not w.turn:  # turn toward the freer side, and keep turning that way until off it
                 prox = o[6:14]
