@@ -80,7 +80,8 @@ def plot(runs: list[Run], rows: list[dict[str, float]], s: Settings) -> None:
                label=f"paper's best ({PAPER['best_robots']})")
     ax.axhline(s.seconds, color="black", linewidth=0.8, linestyle="--", label="time limit (censored runs)")
     ax.set(xlabel="robots", ylabel="completion time (s)", xticks=ns, ylim=(0, s.seconds * 1.05),
-           title=f"Interference: {s.runs} runs per robot count, {s.seconds:g} s each")
+           title=f"Interference: {s.runs} run{'' if s.runs == 1 else 's'} per robot count, "
+                 f"{s.seconds:g} s each")
     lines = ax.get_legend_handles_labels()
     bars = rate.get_legend_handles_labels()
     ax.legend(lines[0] + bars[0], lines[1] + bars[1], loc="upper center", bbox_to_anchor=(0.5, -0.12),

@@ -78,7 +78,7 @@ def plot(runs: list[Run], rows: list[dict[str, float]], fit: dict[str, float], s
             label=f"paper: {PAPER['slope']}·n")
     ax.plot(span, [x / 5 for x in span], ":", color="grey", label="objects in the arena (n/5)")
     ax.set(xlabel="robots n", ylabel="objects pushed", xlim=(0, max(ns) * 1.05), ylim=(0, None),
-           title=f"Scalability: {s.runs} runs per n, {s.seconds:g} s each")
+           title=f"Scalability: {s.runs} run{'' if s.runs == 1 else 's'} per n, {s.seconds:g} s each")
     ax.legend(fontsize="small")
     save_figure(fig, s.out / "scalability.png")
 
