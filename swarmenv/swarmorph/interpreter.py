@@ -163,7 +163,7 @@ class ScriptController:
                              f"{self.config.obs_size}")
         if self.terrain is not None:
             # in double precision, as the compiled steps compute: a float32 row would make the
-            # Python steps' geometry float32 (NumPy's promotion), a few ulps apart from theirs
+            # Python steps' geometry float32 (NumPy's promotion), 1e-7 apart from theirs
             obs = np.ascontiguousarray(obs, dtype=np.float64)
         out = np.zeros((*obs.shape[:2], self.action_size))
         out[..., 11:13] = -1.0

@@ -12,7 +12,9 @@ an object ahead, once it has placed itself behind the object facing the light
 ``right-bridge-cue-detected``); a hole ahead, off reflective floor (``hole-detected``). A
 hole met on reflective floor is the bridged hole: the robot follows its edge to a bar code.
 Having crossed a reflective band with no hole (floor, reflective floor, floor again under a
-sensor) is the end of the reflective material: it ends with no condition set.
+sensor) is the end of the reflective material: it ends with no condition set. In a crowd it
+gives way: turned back by robots along the hole's edge, or held up by robots on its way, it
+backs away from the light and rests before it goes on; held up by a wall, it ends.
 
 A robot in an *entity* (gripped robots) drives its tracks toward the light whatever its
 heading, so that the entity moves as one. A robot that grips another sets off once the
