@@ -224,3 +224,23 @@ def test_the_compiled_support_extremes_are_those_of_every_candidate_point():
     assert support._nearest_only(centre, FOOT)
     assert (best >= FOOT.directions).any(1).mean() > 0.2  # sides and pipes: extremes of many
     assert (~ok[:, :FOOT.directions]).any(1).mean() > 0.5  # rim points over holes do not count
+
+
+def test_unsupported_skips_lone_robots_clear_of_holes_and_agrees_with_every_hull():
+    # the shortcut (a lone robot whose footprint reaches no hole stands) gives the falls that
+    # tracing every entity's hull gives, over scenes crowded round the holes and the pipes
+    t = build_terrain()
+    rng = np.random.default_rng(5)
+    b, r = 3, 80
+    pos = np.stack([rng.uniform([1.5, 0.1], [4.6, 1.9], (b, r, 2))[..., 0],
+                    rng.uniform(0.1, 1.9, (b, r))], -1)
+    gripping = np.full((b, r), -1)
+    for w in range(b):
+        for i in rng.choice(r, 25, replace=False):
+            gripping[w, i] = (i + 1) % r  # chains of gripped robots, some across holes
+    alive = rng.random((b, r)) < 0.9
+    for foot in (FootSpec(), FootSpec(margin=0.06)):  # 0.06: no disc stands, no shortcut
+        want = alive & ~(support_depth(pos, entity_labels(gripping, alive), t.ground, foot) >= foot.margin)
+        got = unsupported(pos, gripping, alive, t.ground, foot)
+        np.testing.assert_array_equal(got, want)
+        assert 0 < got.sum() < alive.sum()

@@ -330,8 +330,17 @@ def support_depth(pos: np.ndarray, labels: np.ndarray, ground: GroundMap,
 def unsupported(pos: np.ndarray, gripping: np.ndarray, alive: np.ndarray, ground: GroundMap,
                 foot: FootSpec = FootSpec()) -> np.ndarray:
     """Which live robots ``[B, R]`` belong to an entity that does not stand (see module)."""
-    depth = support_depth(pos, entity_labels(gripping, alive), ground, foot)
-    return alive & ~(depth >= foot.margin)
+    labels = entity_labels(gripping, alive).ravel()
+    size = np.bincount(labels[labels >= 0], minlength=labels.size)
+    lone = np.flatnonzero((labels >= 0) & (size[np.maximum(labels, 0)] == 1))
+    # a robot alone whose footprint reaches no hole stands on a whole disc, depth
+    # radius·cos(π/D) from its rim: most robots, most of the time, and no hull to trace
+    whole = np.zeros(labels.size, dtype=bool)
+    if foot.radius * math.cos(math.pi / foot.directions) > foot.margin + 1e-6:  # it does stand
+        whole[lone] = ~ground.near_hole(pos.reshape(-1, 2)[lone], foot.radius)
+    labels = np.where(whole, -1, labels).reshape(alive.shape)
+    depth = support_depth(pos, labels, ground, foot)
+    return alive & ~whole.reshape(alive.shape) & ~(depth >= foot.margin)
 
 
 class Falls:
