@@ -1,14 +1,15 @@
-"""The commonest interpreter steps compiled: a free robot's walk on the terrain, for all robots at once.
+"""The commonest interpreter steps compiled, on the terrain, for all robots at once.
 
-On the terrain, nearly every robot-step is a free robot (it grips none, none grips it) in
-the middle of ``Phototaxis()``: heading for the light, or searching a hole's edge for a bar
-code. :func:`free_walks` runs those steps for all robots at once, with the arithmetic of
-:mod:`swarmenv.swarmorph.on_terrain` (``_free``, ``_edge``, ``_wander``, ...) written again
-as a numba kernel, operation for operation, so the bits are the same. A robot whose step
-would do anything else (end its behaviour, set a flag, meet an object, draw a random number,
-be connected, hold symbols) is left untouched and marked for the Python interpreter, which
-then runs its whole step. ``tests/test_swarmorph_fast.py`` checks that runs with and without
-the kernel emit the same actions, bit for bit.
+On the terrain, nearly every robot-step is a robot in the middle of ``Phototaxis()`` (alone
+or in an entity), ``RandomWalk()``, ``Connect()``, ``Retreat()``, or waiting in
+``OpenConnSlot()`` / ``ReceiveRuleID()``. :func:`kernel_steps` runs those steps for all robots
+at once, with the arithmetic of :mod:`swarmenv.swarmorph.on_terrain` and of the interpreter
+(``_free``, ``_edge``, ``_entity``, ``_approach``, ...) written again as a numba kernel,
+operation for operation, so the bits are the same. A robot whose step would do anything else
+(end its statement, set a flag, meet an object, draw a random number, take a symbol) is left
+untouched and marked for the Python interpreter, which then runs its whole step.
+``tests/test_swarmorph_fast.py`` checks that runs with and without the kernel emit the same
+actions, bit for bit, and that random robots in every state the kernel takes step alike.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from swarmenv.sim.ground import FLOOR, HOLE, LEFT_BAR, PIPE, REFLECTIVE, RIGHT_B
 from swarmenv.swarmorph import state as S
 
 __all__ = ["OP_CONNECT", "OP_OPEN_SLOT", "OP_OTHER", "OP_PHOTOTAXIS", "OP_RANDOM_WALK", "OP_RECEIVE_RULE",
-           "OP_RETREAT", "free_walks", "params"]
+           "OP_RETREAT", "kernel_steps", "params"]
 
 OP_OTHER, OP_PHOTOTAXIS, OP_RANDOM_WALK, OP_OPEN_SLOT, OP_RECEIVE_RULE, OP_CONNECT, OP_RETREAT = range(7)
 """What the instruction at a robot's program counter is, for the kernel."""
@@ -83,6 +84,35 @@ def _is_bar(code: int) -> bool:
 @numba.njit(cache=True, inline="always")
 def _is_shiny(code: int) -> bool:
     return code == REFLECTIVE or code == LEFT_BAR or code == RIGHT_BAR
+
+
+@numba.njit(cache=True, inline="always")
+def _any_drop(g) -> bool:
+    """A hole or a pipe under any of the four ground sensors (codes ``g[4]``)."""
+    return _is_drop(g[0]) or _is_drop(g[1]) or _is_drop(g[2]) or _is_drop(g[3])
+
+
+@numba.njit(cache=True, inline="always")
+def _any_shiny(g) -> bool:
+    """Reflective floor or a bar code under any of the four ground sensors."""
+    return _is_shiny(g[0]) or _is_shiny(g[1]) or _is_shiny(g[2]) or _is_shiny(g[3])
+
+
+@numba.njit(cache=True, inline="always")
+def _point(cam, j: int) -> tuple[float, float]:
+    """Camera entry ``j`` as a point in the robot's frame (``interpreter._lit``'s arithmetic)."""
+    return cam[j, 1] * math.cos(cam[j, 2]), cam[j, 1] * math.sin(cam[j, 2])
+
+
+@numba.njit(cache=True, inline="always")
+def _start_edge(f, n, light: float, clear: bool) -> None:
+    """``OnTerrain._start_edge``: along the hole's edge toward the light's side (``clear``:
+    first off the bar code it ran into)."""
+    n[S.W_MODE], n[S.W_PHASE] = EDGE, P_TURN
+    f[S.W_SIDE] = 1.0 if light >= 0 else -1.0
+    f[S.W_GOAL], n[S.W_ARMED], f[S.W_BUMPS] = (1.0 if clear else 0.0), 0, 0.0
+    if not clear:
+        n[S.W_OVER_HOLE] = 1
 
 
 @numba.njit(cache=True, inline="always")
@@ -310,22 +340,17 @@ def _free(o, g, walk: bool, cam, lx, lb, f, n, leds, ground, act, k) -> bool:
 def _go(o, g, walk: bool, light: float, band: bool, f, n, act, k) -> bool:
     """``_free`` in mode go, past the pause: objects, bar codes, holes, then wandering."""
     obj_at = int(k[K_OBJECT_AT])
-    shiny = _is_shiny(g[0]) or _is_shiny(g[1]) or _is_shiny(g[2]) or _is_shiny(g[3])
+    shiny = _any_shiny(g)
     if o[obj_at] > 0 and not shiny and f[S.W_IGNORE] <= 0 and f[S.SHY] <= 0:
         return False  # an object ahead: placing itself behind it is Python's
     if _is_bar(g[0]) or _is_bar(g[1]) or _is_bar(g[2]) or _is_bar(g[3]):
         if walk:
             return False
-        n[S.W_MODE], n[S.W_PHASE] = EDGE, P_TURN  # OnTerrain._start_edge, clear of the code
-        f[S.W_SIDE] = 1.0 if light >= 0 else -1.0
-        f[S.W_GOAL], n[S.W_ARMED], f[S.W_BUMPS] = 1.0, 0, 0.0
+        _start_edge(f, n, light, True)
         return True
     toward = _is_drop(g[FRONT]) or (_is_drop(g[LEFT]) and light > 0) or (_is_drop(g[RIGHT]) and light < 0)
     if not walk and shiny and toward:
-        n[S.W_MODE], n[S.W_PHASE] = EDGE, P_TURN  # the bridged hole, ahead or beside
-        f[S.W_SIDE] = 1.0 if light >= 0 else -1.0
-        f[S.W_GOAL], n[S.W_ARMED], f[S.W_BUMPS] = 0.0, 0, 0.0
-        n[S.W_OVER_HOLE] = 1
+        _start_edge(f, n, light, False)  # the bridged hole, ahead or beside
         return True
     if _is_drop(g[FRONT]):
         if walk:
@@ -337,8 +362,7 @@ def _go(o, g, walk: bool, light: float, band: bool, f, n, act, k) -> bool:
         away = _wrap(light + math.pi)
         lead = _lead(light)
         beyond = _is_shiny(g[TRAIL[lead]]) and not _is_shiny(g[lead])
-        drop = _is_drop(g[0]) or _is_drop(g[1]) or _is_drop(g[2]) or _is_drop(g[3])
-        if (_is_shiny(g[BACK]) or beyond) and not drop and _glide_clear(o, act, away, k[K_CRUISE], k):
+        if (_is_shiny(g[BACK]) or beyond) and not _any_drop(g) and _glide_clear(o, act, away, k[K_CRUISE], k):
             return True  # on it, or met from beyond: off it, or back across it, away from the light
         if not f[S.W_TURN]:  # turn toward the freer side, and keep turning that way until off it
             crowd = (o[11] + o[12] + o[13]) - (o[7] + o[8] + o[9])  # right − left
@@ -394,7 +418,7 @@ def _parent_colour(cam, lx, ly, k) -> int:
     best, colour = math.inf, 0
     for j in range(cam.shape[0]):
         if cam[j, 0] > 0:
-            dx, dy = lx[j] - k[K_TIP], ly[j] - 0.0
+            dx, dy = lx[j] - k[K_TIP], ly[j]  # the tip at (K_TIP, 0)
             d = math.sqrt(dx * dx + dy * dy)
             if d < best:
                 best, colour = d, int(cam[j, 3])
@@ -418,7 +442,7 @@ def _entity(o, g, grip: int, box: int, cam, lx, ly, f, n, leds, ground, act, k) 
     f[S.W_TIME] += k[K_DT]
     light = math.atan2(o[5], o[4])
     band = _band_end(ground, g, light, True) and not n[S.W_OVER_HOLE]
-    clear = not (_is_drop(g[0]) or _is_drop(g[1]) or _is_drop(g[2]) or _is_drop(g[3]))
+    clear = not _any_drop(g)
     crossed = n[S.W_OVER_HOLE] and clear
     if o[grip + 1] <= 0 and (crossed or band):
         return False
@@ -429,7 +453,7 @@ def _entity(o, g, grip: int, box: int, cam, lx, ly, f, n, leds, ground, act, k) 
 
 
 @numba.njit(cache=True)
-def _retreat(o, f, n, act, k) -> bool:
+def _retreat(o, g, f, n, act, k) -> bool:
     """``Retreat()`` (``OnTerrain.retreat`` with no time): away from the light while a sensor
     reads reflective floor, standing while the way is blocked; False where it ends."""
     n[S.FRESH] = 0
@@ -438,11 +462,10 @@ def _retreat(o, f, n, act, k) -> bool:
     _still(act)
     if f[S.W_TIME] > k[K_RETREAT_LIMIT]:
         return False
-    if not (_is_shiny(int(np.rint(o[0]))) or _is_shiny(int(np.rint(o[1]))) or _is_shiny(int(np.rint(o[2])))
-            or _is_shiny(int(np.rint(o[3])))):
+    if not _any_shiny(g):
         return False
     way = _wrap(math.atan2(o[5], o[4]) + math.pi)
-    if _is_drop(int(np.rint(o[_lead(way)]))):
+    if _is_drop(g[_lead(way)]):
         return False
     _glide_clear(o, act, way, k[K_CRUISE], k)
     return True
@@ -480,7 +503,7 @@ def _waits(o, op: int, box: int, grip: int, f, n, k) -> bool:
 
 
 @numba.njit(cache=True)
-def _connect(o, cam, grip: int, f, n, leds, act, k) -> bool:
+def _connect(o, g, cam, grip: int, f, n, leds, act, k) -> bool:
     """``Connect()`` (``ScriptController._do`` and ``_approach``) short of gripping, of giving up
     and of wandering (its draws); False where it hands over."""
     if o[grip] > 0:  # connected: the statement ends
@@ -496,7 +519,7 @@ def _connect(o, cam, grip: int, f, n, leds, act, k) -> bool:
     seen = False
     for j in range(cam.shape[0]):  # the closest green LED
         if cam[j, 0] > 0 and cam[j, 3] == GREEN:
-            gx, gy = cam[j, 1] * math.cos(cam[j, 2]), cam[j, 1] * math.sin(cam[j, 2])
+            gx, gy = _point(cam, j)
             seen = True
             break
     if not seen:
@@ -504,11 +527,10 @@ def _connect(o, cam, grip: int, f, n, leds, act, k) -> bool:
         f[S.UNSEEN] += k[K_DT]
         return not f[S.UNSEEN] > k[K_WAIT]  # past its wait it wanders: Python's
     f[S.UNSEEN] = 0.0
-    g0, g2, g3 = int(np.rint(o[0])), int(np.rint(o[2])), int(np.rint(o[3]))
-    if _is_drop(g0) or _is_drop(g2) or _is_drop(g3):  # OnTerrain.steer_clear
+    if _is_drop(g[FRONT]) or _is_drop(g[LEFT]) or _is_drop(g[RIGHT]):  # OnTerrain.steer_clear
         f[S.LEG] = 0.0
         _still(act)
-        _wheels(act, 0.0, -2.0 if _is_drop(g2) else 2.0, k)
+        _wheels(act, 0.0, -2.0 if _is_drop(g[LEFT]) else 2.0, k)
         n[S.GRIPPER], n[S.COUNT] = 0, 0
         return True
     # the slot's outward direction: away from the middle of its two nearest red ring neighbours
@@ -517,7 +539,7 @@ def _connect(o, cam, grip: int, f, n, leds, act, k) -> bool:
     ring = 0
     for j in range(cam.shape[0]):
         if cam[j, 0] > 0 and cam[j, 3] == RED:
-            px, py = cam[j, 1] * math.cos(cam[j, 2]), cam[j, 1] * math.sin(cam[j, 2])
+            px, py = _point(cam, j)
             dx, dy = px - gx, py - gy
             d = math.sqrt(dx * dx + dy * dy)
             if d > 0.02 and d < 0.06:
@@ -543,16 +565,17 @@ def _connect(o, cam, grip: int, f, n, leds, act, k) -> bool:
         best = math.inf  # another free robot (blue) nearer the slot: let it go first
         for j in range(cam.shape[0]):
             if cam[j, 0] > 0 and cam[j, 3] == BLUE:
-                px, py = cam[j, 1] * math.cos(cam[j, 2]), cam[j, 1] * math.sin(cam[j, 2])
+                px, py = _point(cam, j)
                 dx, dy = px - sx, py - sy
                 best = min(best, math.sqrt(dx * dx + dy * dy))
         if best + k[K_RADIUS] < to_stand - 0.05:
             _wheels(act, 0.0, 0.0, k)
             return True
-        ahead = False
+        ahead = False  # ScriptController._robot_ahead
         for j in range(cam.shape[0]):
             if cam[j, 0] > 0 and cam[j, 1] < k[K_NEAR] and abs(cam[j, 2]) < math.pi / 2:
                 ahead = True
+                break
         if o[6] > 0.75 and ahead:  # someone in the way: give way
             _wheels(act, 0.0, 2.0 * (1.0 if o[13] + o[12] >= o[7] + o[8] else -1.0), k)
             return True
@@ -572,8 +595,8 @@ def _connect(o, cam, grip: int, f, n, leds, act, k) -> bool:
 
 
 @numba.njit(cache=True)
-def _walk(o, op: int, box: int, grip: int, cam_at: int, k_seen: int, lx, ly, lb, f, n, row_leds,
-          row_ground, g, act, k) -> bool:
+def _walk(o, g, cam, op: int, box: int, grip: int, lx, ly, lb, f, n, row_leds, row_ground, act,
+          k) -> bool:
     """A step of ``Phototaxis()`` (a free robot's, or an entity's) or ``RandomWalk()`` (a free
     robot's); False where it hands over."""
     connected = o[grip] > 0 or o[grip + 1] > 0
@@ -583,15 +606,12 @@ def _walk(o, op: int, box: int, grip: int, cam_at: int, k_seen: int, lx, ly, lb,
     if n[S.FRESH]:
         n[S.FRESH] = 0
         n[S.FLAG_BITS] = 0
-    for s in range(4):
-        g[s] = int(np.rint(o[s]))
     if not walk:  # an entity is over a hole with any sensor above one; a free robot meets one ahead
         if connected:
-            if _is_drop(g[0]) or _is_drop(g[1]) or _is_drop(g[2]) or _is_drop(g[3]):
+            if _any_drop(g):
                 n[S.W_OVER_HOLE] = 1
         elif _is_drop(g[FRONT]):
             n[S.W_OVER_HOLE] = 1
-    cam = o[cam_at:cam_at + 4 * k_seen].reshape(k_seen, 4)
     if not walk and (connected or (n[S.W_MODE] == ENTITY and n[S.W_OVER_HOLE])):
         return _entity(o, g, grip, box, cam, lx, ly, f, n, row_leds, row_ground, act, k)
     if not walk and n[S.W_MODE] == ENTITY:
@@ -600,7 +620,7 @@ def _walk(o, op: int, box: int, grip: int, cam_at: int, k_seen: int, lx, ly, lb,
 
 
 @numba.njit(cache=True)
-def free_walks(obs, floats, ints, leds, ground, inbox, lx, ly, lb, cam_at: int, k_seen: int,
+def kernel_steps(obs, floats, ints, leds, ground, inbox, lx, ly, lb, cam_at: int, k_seen: int,
                grip: int, k, out, handled) -> None:
     """Run the step of every robot that :func:`_walk`, :func:`_connect`, :func:`_retreat` or
     :func:`_waits` handles: its state rows updated, its action in ``out[b, i]``,
@@ -623,7 +643,9 @@ def free_walks(obs, floats, ints, leds, ground, inbox, lx, ly, lb, cam_at: int, 
             if op == OP_OTHER:
                 continue
             o = obs[b, i]
-            walks = op == OP_PHOTOTAXIS or op == OP_RANDOM_WALK
+            for s in range(4):
+                g[s] = int(np.rint(o[s]))
+            cam = o[cam_at:cam_at + 4 * k_seen].reshape(k_seen, 4)
             f[:] = floats[b, i]
             n[:] = ints[b, i]
             row_leds[:] = leds[b, i]
@@ -633,16 +655,15 @@ def free_walks(obs, floats, ints, leds, ground, inbox, lx, ly, lb, cam_at: int, 
             act[12] = -1.0
             if not _start(o, inbox[b, i], grip, n):
                 continue
-            if walks:
-                if not _walk(o, op, inbox[b, i], grip, cam_at, k_seen, lx[b, i], ly[b, i], lb[b, i], f, n,
-                             row_leds, row_ground, g, act, k):
+            if op == OP_PHOTOTAXIS or op == OP_RANDOM_WALK:
+                if not _walk(o, g, cam, op, inbox[b, i], grip, lx[b, i], ly[b, i], lb[b, i], f, n, row_leds,
+                             row_ground, act, k):
                     continue
             elif op == OP_RETREAT:
-                if not _retreat(o, f, n, act, k):
+                if not _retreat(o, g, f, n, act, k):
                     continue
             elif op == OP_CONNECT:
-                if not _connect(o, o[cam_at:cam_at + 4 * k_seen].reshape(k_seen, 4), grip, f, n, row_leds,
-                                act, k):
+                if not _connect(o, g, cam, grip, f, n, row_leds, act, k):
                     continue
             elif not _waits(o, op, inbox[b, i], grip, f, n, k):
                 continue

@@ -180,12 +180,12 @@ class ScriptController:
         return out
 
     def _compiled_steps(self, obs: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """Free robots' walks by the kernel; which robots ``[B, R]`` it stepped."""
+        """The steps :mod:`swarmenv.swarmorph.fast` takes; which robots ``[B, R]`` it stepped."""
         cam = obs[..., self._cam].reshape(*obs.shape[:2], -1, 4)
         x, y = cam[..., 1] * np.cos(cam[..., 2]), cam[..., 1] * np.sin(cam[..., 2])
         handled = np.zeros(obs.shape[:2], dtype=bool)
         s = self.store
-        fast.free_walks(obs, s.floats, s.ints, s.leds, s.ground, s.inbox, x, y, np.arctan2(y, x),
+        fast.kernel_steps(obs, s.floats, s.ints, s.leds, s.ground, s.inbox, x, y, np.arctan2(y, x),
                         self._cam.start, self.config.camera_seen, self._grip, self._kernel, out,
                         handled)
         return handled

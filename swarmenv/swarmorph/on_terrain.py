@@ -356,8 +356,8 @@ class OnTerrain:
             return None
         if walk and IS_SHINY[g].any():  # keep off reflective floor, as off an obstacle
             robot.leg = 0.0
-            away = _wrap(self.light(o) + math.pi)
-            lead = _lead(self.light(o))
+            away = _wrap(b + math.pi)
+            lead = _lead(b)
             beyond = g[(BACK, FRONT, RIGHT, LEFT)[lead]] in SHINY and g[lead] not in SHINY
             if ((g[BACK] in SHINY or beyond) and not IS_DROP[g].any()
                     and self._glide_clear(o, action, away, self.bot.cruise_speed)):
