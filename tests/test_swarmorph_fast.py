@@ -86,8 +86,9 @@ def test_the_views_read_and_write_the_store():
 
 def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched():
     """Random free robots in every walk state, and robots in ``OpenConnSlot()``,
-    ``ReceiveRuleID()``, ``Connect()`` or ``Retreat()`` with random connections, on random readings: each
-    step the kernel takes gives Python's action and state; the rest it leaves as they were."""
+    ``ReceiveRuleID()``, ``Connect()``, ``Retreat()`` or ``Retreat(3s)`` with random
+    connections, on random readings: each step the kernel takes gives Python's action and
+    state; the rest it leaves as they were."""
     from swarmenv.sim.ground import LEFT_BAR, RIGHT_BAR
     from swarmenv.swarmorph import parse
     from swarmenv.swarmorph import state as S
@@ -98,7 +99,7 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     rng = np.random.default_rng(12)
     kinds = ["Phototaxis();", "RandomWalk();", "Phototaxis();", "OpenConnSlot(back);", "ReceiveRuleID();",
              "Connect();", "Retreat();"]
-    scripts = [parse(kinds[i % 6]) if i % 13 else parse(kinds[6]) for i in range(n)]
+    scripts = [parse(kinds[i % 6] if i % 13 else kinds[6] if i % 26 else "Retreat(3s);") for i in range(n)]
     waiting = np.arange(n) % 6 >= 3
     ctl = ScriptController(cfg, scripts, seed=3)
     ctl.reset(1)
@@ -144,6 +145,7 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     st.ints[0, w, S.NOTES] = rng.choice([0, 0, 0, 1], len(w))
     st.floats[0, w, S.W_GOAL] = np.where(rng.random(len(w)) < 0.2, 0.0, rng.uniform(0, 200, len(w)))
     st.floats[0, w, S.W_TIME] = rng.uniform(0, 220, len(w))
+    st.floats[0, w, S.TIMER] = rng.uniform(290, 310, len(w))  # about hold_patience: some let go
     e = np.nonzero(np.arange(n) % 6 == 2)[0]  # Phototaxis() in an entity, some of them
     obs[0, e, grip] = rng.random(len(e)) < 0.4
     obs[0, e, grip + 1] = rng.choice([0, 0, 1], len(e))
@@ -156,14 +158,22 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     cam[0, e[near], 0, 3] = rng.choice([1, 3], near.sum())
     r = np.nonzero(np.arange(n) % 13 == 0)[0]  # Retreat(): most within its time limit
     st.floats[0, r, S.W_TIME] = rng.uniform(0, 25, len(r))
+    timed = r[r % 26 == 0]  # Retreat(3s)
+    st.floats[0, timed, S.W_TIME] = rng.uniform(0, 4, len(timed))
     c = np.nonzero(np.arange(n) % 6 == 5)[0]  # Connect(): mostly unconnected, on its way
     obs[0, c, grip] = rng.random(len(c)) < 0.2
     st.floats[0, c, S.UNSEEN] = rng.uniform(0, 25, len(c))
-    st.floats[0, c, S.TIMER] = rng.uniform(0, 45, len(c))
+    st.floats[0, c, S.TIMER] = rng.uniform(0, 55, len(c))
     st.ints[0, c, S.COUNT] = rng.choice([0, 1], len(c))
     for i in w[rng.random(len(w)) < 0.2]:
         ctl.robots[0][i].inbox[:] = [5]
         st.inbox[0, i] = 1
+    leg_over = rng.random(n) < 0.3  # a leg of the walk over, no turn left: the next is drawn
+    st.floats[0, leg_over, S.LEG] = 0.0
+    st.floats[0, leg_over, S.TURN] = 0.0
+    clear = leg_over & (rng.random(n) < 0.5)  # ... on open floor, nothing in view
+    obs[0, clear, 0:4], obs[0, clear, 6:14], obs[0, clear, 19 + 4 * k] = 0.0, 0.0, 0.0
+    cam[0, clear] = 0.0
     before = {a: getattr(st, a).copy() for a in ("floats", "ints", "leds", "ground")}
     fast = np.zeros((1, n, 14))
     fast[..., 11:13] = -1.0
@@ -181,6 +191,9 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     assert 0.1 < handled[waiting].mean() < 0.9
     assert 0.1 < handled[np.arange(n) % 6 == 5].mean() < 0.9  # Connect()
     assert 0.1 < handled[np.arange(n) % 13 == 0].mean() < 0.9  # Retreat()
+    assert 0.1 < handled[timed].mean() < 0.9  # Retreat(3s)
+    drew = after["ints"][0, :, S.DRAWS] > before["ints"][0, :, S.DRAWS]
+    assert drew[handled].sum() >= 5  # new legs, of random walks and of Connect()'s wandering
     entity = np.zeros(n, dtype=bool)
     entity[e] = (obs[0, e, grip] > 0) | (obs[0, e, grip + 1] > 0)
     assert handled[entity].mean() > 0.1 and not handled[entity].all()

@@ -206,6 +206,34 @@ def test_notify_ends_the_wait_of_the_robot_it_grips():
     assert ctl.robots[0][0].pc == 1 and ctl.robots[0][0].rule_id is None
 
 
+def test_a_robot_waiting_for_good_with_none_gripping_it_lets_go_after_its_patience():
+    """Two lines of two at the gap wait for each other's robots for good: the newest member of
+    each lets go after ``hold_patience`` (in OpenConnSlot or ReceiveRuleID); one a robot grips holds on."""
+    from swarmenv.swarmorph.on_terrain import TerrainBehaviour
+
+    patient = TerrainBehaviour(hold_patience=5.0)
+    xy, ang = poses(line(3), 3, (3.0, 1.0), 0.0)
+    seed = parse("ReceiveRuleID(); StopExecution();")
+    for waits in ("OpenConnSlot(back);", "ReceiveRuleID();"):
+        env, ctl = _placed(xy[:2], ang[:2], [seed, parse(waits + " StopExecution();")])
+        ctl = ScriptController(env.config, ctl.scripts, behaviour=patient)
+        _gripped(env, ctl, line(2))
+        took = _run(env, ctl, lambda c=ctl: c.robots[0][1].pc == 1, 20.0)
+        assert took == pytest.approx(5.0, abs=0.15), waits
+        assert not ctl.robots[0][1].gripper and ctl.robots[0][1].rule_id is None
+        _run(env, ctl, lambda e=env, c=ctl: not e.core.graph() and c.robots[0][0].pc == 1, 1.0)
+        assert ctl.robots[0][0].rule_id is None  # its partner gone, the seed's wait ends too
+    # the middle of a line of three, gripped by the tail, holds on however long it waits
+    hold = parse("StopExecution();")
+    env, ctl = _placed(xy, ang, [seed, parse("ReceiveRuleID(); StopExecution();"), hold])
+    ctl = ScriptController(env.config, ctl.scripts, behaviour=patient)
+    _gripped(env, ctl, line(3))
+    obs = env.core.observe()
+    for _ in range(100):
+        obs, *_ = env.step(ctl.act(obs))
+    assert ctl.robots[0][1].pc == 0 and len(env.core.graph()) == 2
+
+
 def test_an_entity_waits_for_its_seed_then_drives_as_one_toward_the_light():
     grips = pair("left")
     xy, ang = poses(grips, 2, (3.0, 0.6), 0.3)

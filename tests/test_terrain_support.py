@@ -10,7 +10,7 @@ import pytest
 from swarmenv.sim.ground import HOLE, PIPE, GroundMap, clip_to_disc
 from swarmenv.sim.groups import line, pair, poses
 from swarmenv.sim.sbot import SBotSpec
-from swarmenv.sim.support import FootSpec, entity_labels, support_depth, unsupported
+from swarmenv.sim.support import FootSpec, _on_whole_discs, entity_labels, support_depth, unsupported
 from swarmenv.sim.terrain import build_terrain
 
 T = build_terrain()
@@ -226,9 +226,9 @@ def test_the_compiled_support_extremes_are_those_of_every_candidate_point():
     assert (~ok[:, :FOOT.directions]).any(1).mean() > 0.5  # rim points over holes do not count
 
 
-def test_unsupported_skips_lone_robots_clear_of_holes_and_agrees_with_every_hull():
-    # the shortcut (a lone robot whose footprint reaches no hole stands) gives the falls that
-    # tracing every entity's hull gives, over scenes crowded round the holes and the pipes
+def test_unsupported_skips_entities_clear_of_holes_and_agrees_with_every_hull():
+    # the shortcut (an entity none of whose footprints reaches a hole stands, if compact) gives
+    # the falls that tracing every entity's hull gives, over scenes crowded round the holes and pipes
     t = build_terrain()
     rng = np.random.default_rng(5)
     b, r = 3, 80
@@ -238,7 +238,22 @@ def test_unsupported_skips_lone_robots_clear_of_holes_and_agrees_with_every_hull
     for w in range(b):
         for i in rng.choice(r, 25, replace=False):
             gripping[w, i] = (i + 1) % r  # chains of gripped robots, some across holes
+    # ... and compact lines of three, 0.13 m apart, some clear of the holes (the shortcut
+    # takes them whole), some across
+    start = rng.choice(r, 12, replace=False) // 3 * 3
+    heading = rng.uniform(-np.pi, np.pi, (b, 12))
+    for w in range(b):
+        for j, i in enumerate(np.unique(start[start + 2 < r])):
+            step = 0.13 * np.array([np.cos(heading[w, j]), np.sin(heading[w, j])])
+            pos[w, i + 1], pos[w, i + 2] = pos[w, i] + step, pos[w, i] + 2 * step
+            gripping[w, i], gripping[w, i + 1], gripping[w, i + 2] = -1, i, i + 1
     alive = rng.random((b, r)) < 0.9
+    labels = entity_labels(gripping, alive).ravel()
+    live = labels >= 0
+    whole = np.zeros(labels.size, dtype=bool)
+    whole[live] = _on_whole_discs(pos.reshape(-1, 2)[live], labels[live], labels.size, t.ground, FootSpec())
+    size = np.bincount(labels[live], minlength=labels.size)[np.maximum(labels, 0)]
+    assert (whole & (size >= 3)).sum() >= 9 and (~whole & live & (size >= 3)).sum() >= 9
     for foot in (FootSpec(), FootSpec(margin=0.06)):  # 0.06: no disc stands, no shortcut
         want = alive & ~(support_depth(pos, entity_labels(gripping, alive), t.ground, foot) >= foot.margin)
         got = unsupported(pos, gripping, alive, t.ground, foot)

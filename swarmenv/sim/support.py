@@ -327,17 +327,36 @@ def support_depth(pos: np.ndarray, labels: np.ndarray, ground: GroundMap,
     return out.reshape(labels.shape)
 
 
+def _on_whole_discs(p: np.ndarray, lab: np.ndarray, n_labels: int, ground: GroundMap,
+                    foot: FootSpec) -> np.ndarray:
+    """Which robots (centres ``p[n, 2]``, entity labels ``lab[n]`` below ``n_labels``) belong to
+    an entity that stands for sure, with no hull to trace: most robots, most of the time.
+
+    An entity none of whose footprints reaches a hole stands on their whole discs. Its centre
+    of mass, the mean of its robots' centres, lies at least ``radius`` inside the hull H of
+    those discs. The hull traced in D directions has its corners on H, and between two of
+    them H turns by 2π/D, so it lies within (L/2)·tan(π/D) of the side joining them, L the
+    side's length, at most H's diameter, 2·(the farthest centre from the centre of mass +
+    radius). The centre of mass is then at least radius − (that + radius)·tan(π/D) inside the
+    traced hull: past ``margin``, it stands."""
+    count = np.bincount(lab, minlength=n_labels)
+    touched = np.bincount(lab, weights=ground.near_hole(p, foot.radius), minlength=n_labels) > 0
+    com = np.stack([np.bincount(lab, p[:, k], n_labels) for k in (0, 1)], -1) / np.maximum(count, 1)[:, None]
+    off = p - com[lab]
+    far = np.zeros(n_labels)
+    np.maximum.at(far, lab, np.sqrt(off[:, 0] * off[:, 0] + off[:, 1] * off[:, 1]))
+    depth = foot.radius - (far + foot.radius) * math.tan(math.pi / foot.directions)
+    return (~touched & (depth > foot.margin + 1e-6))[lab]
+
+
 def unsupported(pos: np.ndarray, gripping: np.ndarray, alive: np.ndarray, ground: GroundMap,
                 foot: FootSpec = FootSpec()) -> np.ndarray:
     """Which live robots ``[B, R]`` belong to an entity that does not stand (see module)."""
     labels = entity_labels(gripping, alive).ravel()
-    size = np.bincount(labels[labels >= 0], minlength=labels.size)
-    lone = np.flatnonzero((labels >= 0) & (size[np.maximum(labels, 0)] == 1))
-    # a robot alone whose footprint reaches no hole stands on a whole disc, depth
-    # radius·cos(π/D) from its rim: most robots, most of the time, and no hull to trace
+    live = np.flatnonzero(labels >= 0)
     whole = np.zeros(labels.size, dtype=bool)
-    if foot.radius * math.cos(math.pi / foot.directions) > foot.margin + 1e-6:  # it does stand
-        whole[lone] = ~ground.near_hole(pos.reshape(-1, 2)[lone], foot.radius)
+    if len(live):
+        whole[live] = _on_whole_discs(pos.reshape(-1, 2)[live], labels[live], labels.size, ground, foot)
     labels = np.where(whole, -1, labels).reshape(alive.shape)
     depth = support_depth(pos, labels, ground, foot)
     return alive & ~whole.reshape(alive.shape) & ~(depth >= foot.margin)

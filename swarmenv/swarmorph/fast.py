@@ -23,9 +23,10 @@ from swarmenv.sim.ground import FLOOR, HOLE, LEFT_BAR, PIPE, REFLECTIVE, RIGHT_B
 from swarmenv.swarmorph import state as S
 
 __all__ = ["OP_CONNECT", "OP_OPEN_SLOT", "OP_OTHER", "OP_PHOTOTAXIS", "OP_RANDOM_WALK", "OP_RECEIVE_RULE",
-           "OP_RETREAT", "kernel_steps", "params"]
+           "OP_RETREAT", "OP_RETREAT_TIMED", "kernel_steps", "params", "uniform"]
 
-OP_OTHER, OP_PHOTOTAXIS, OP_RANDOM_WALK, OP_OPEN_SLOT, OP_RECEIVE_RULE, OP_CONNECT, OP_RETREAT = range(7)
+(OP_OTHER, OP_PHOTOTAXIS, OP_RANDOM_WALK, OP_OPEN_SLOT, OP_RECEIVE_RULE, OP_CONNECT, OP_RETREAT,
+ OP_RETREAT_TIMED) = range(8)
 """What the instruction at a robot's program counter is, for the kernel."""
 
 RED, GREEN, BLUE = 1, 2, 3
@@ -44,7 +45,7 @@ CUE_FLAG = (S.WAIT_FLAGS.index("left-bridge-cue-detected"),
 (K_DT, K_MAX_SPEED, K_WHEEL_BASE, K_CRUISE, K_EDGE_SPEED, K_EDGE_TILT, K_BAR_EXIT, K_SENSOR_REACH,
  K_PAIR_SHIFT, K_FACE_TOL, K_TURN_RATE, K_BESIDE, K_YIELD_RANGE, K_YIELD_TIME, K_BLOCKED,
  K_OBJECT_AT, K_ENTITY_LIMIT, K_JAM_TIME, K_JAM_DECAY, K_CONNECT_PATIENCE, K_WAIT, K_RADIUS, K_STAND,
- K_NEAR, K_REACH, K_TIP, K_PARENT_REACH, K_RETREAT_LIMIT) = range(28)
+ K_NEAR, K_REACH, K_TIP, K_PARENT_REACH, K_RETREAT_LIMIT, K_HOLD_PATIENCE) = range(29)
 
 
 def params(dt: float, bot, behaviour, object_at: int, wait: float) -> np.ndarray:
@@ -58,7 +59,32 @@ def params(dt: float, bot, behaviour, object_at: int, wait: float) -> np.ndarray
                      p.bar_exit, p.sensor_reach, p.pair_shift, p.face_tolerance, p.turn_rate,
                      p.beside_range, p.yield_range, p.yield_time, p.blocked, object_at,
                      p.entity_limit, p.jam_time, p.jam_decay, p.connect_patience, wait, bot.radius,
-                     stand, near, reach, bot.radius + bot.grip_reach, p.parent_reach, p.retreat_limit])
+                     stand, near, reach, bot.radius + bot.grip_reach, p.parent_reach, p.retreat_limit,
+                     p.hold_patience])
+
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)  # splitmix64's increment and mixers
+_MIX1, _MIX2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
+
+
+@numba.njit(cache=True, inline="always")
+def _uniform(n, lo: float, hi: float) -> float:
+    """A draw in [lo, hi) from the robot's own stream: splitmix64 of its key and the number
+    of draws it has taken (``n`` its int row), so robots draw alike in any order, here and in
+    Python (:func:`uniform`)."""
+    z = np.uint64(n[S.KEY]) + np.uint64(n[S.DRAWS] + 1) * _GOLDEN
+    z = (z ^ (z >> np.uint64(30))) * _MIX1
+    z = (z ^ (z >> np.uint64(27))) * _MIX2
+    z = z ^ (z >> np.uint64(31))
+    n[S.DRAWS] += 1
+    return lo + (hi - lo) * (float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0))
+
+
+@numba.njit(cache=True)
+def uniform(ints, lo: float, hi: float) -> float:
+    """A draw in [lo, hi) from a robot's own stream, ``ints`` its row of the store's ints
+    (advanced by one draw): the Python steps' draws on the terrain."""
+    return _uniform(ints, lo, hi)
 
 
 @numba.njit(cache=True, inline="always")
@@ -382,7 +408,12 @@ def _go(o, g, walk: bool, light: float, band: bool, f, n, act, k) -> bool:
             f[S.W_JAM] = max(0.0, f[S.W_JAM] - k[K_JAM_DECAY] * k[K_DT])
         if f[S.W_JAM] >= k[K_JAM_TIME]:
             return False  # give way (the draws are Python's), or the obstacle met
-    # ScriptController._wander, and OnTerrain.steer_clear first
+    return _wander(o, g, not walk, f, n, act, k)
+
+
+@numba.njit(cache=True)
+def _wander(o, g, phototaxis: bool, f, n, act, k) -> bool:
+    """``ScriptController._wander``, and ``OnTerrain.steer_clear`` first."""
     if _is_drop(g[FRONT]) or _is_drop(g[LEFT]) or _is_drop(g[RIGHT]):
         f[S.LEG] = 0.0
         _still(act)
@@ -394,7 +425,7 @@ def _go(o, g, walk: bool, light: float, band: bool, f, n, act, k) -> bool:
         _wheels(act, 0.0, 2.0 * side, k)
         f[S.LEG] = 0.0
         return True
-    if not walk:
+    if phototaxis:
         bearing = math.atan2(o[5], o[4])
         _wheels(act, k[K_CRUISE], _clip(2.0 * bearing, -2.0, 2.0), k)
         return True
@@ -405,7 +436,8 @@ def _go(o, g, walk: bool, light: float, band: bool, f, n, act, k) -> bool:
         _wheels(act, 0.0, math.copysign(1.5, step), k)
         return True
     if f[S.LEG] <= 0.0:
-        return False  # a new leg draws from the world's generator: Python's
+        f[S.LEG] = _uniform(n, 2.0, 8.0)
+        f[S.TURN] = _uniform(n, -2.0, 2.0)
     f[S.LEG] -= dt
     _wheels(act, k[K_CRUISE], 0.0, k)
     return True
@@ -453,21 +485,28 @@ def _entity(o, g, grip: int, box: int, cam, lx, ly, f, n, leds, ground, act, k) 
 
 
 @numba.njit(cache=True)
-def _retreat(o, g, f, n, act, k) -> bool:
-    """``Retreat()`` (``OnTerrain.retreat`` with no time): away from the light while a sensor
-    reads reflective floor, standing while the way is blocked; False where it ends."""
+def _retreat(o, g, timed: bool, f, n, act, k) -> bool:
+    """``OnTerrain.retreat``: ``Retreat()`` away from the light while a sensor reads reflective
+    floor, standing while the way is blocked; ``Retreat(t)`` back for ``f[ARG]`` s, turning
+    while the way is blocked. False where it ends."""
     n[S.FRESH] = 0
     n[S.GRIPPER] = 0
     f[S.W_TIME] += k[K_DT]
     _still(act)
-    if f[S.W_TIME] > k[K_RETREAT_LIMIT]:
-        return False
-    if not _any_shiny(g):
-        return False
-    way = _wrap(math.atan2(o[5], o[4]) + math.pi)
+    if timed:
+        if f[S.W_TIME] > f[S.ARG]:
+            return False
+        way = math.pi
+    else:
+        if f[S.W_TIME] > k[K_RETREAT_LIMIT]:
+            return False
+        if not _any_shiny(g):
+            return False
+        way = _wrap(math.atan2(o[5], o[4]) + math.pi)
     if _is_drop(g[_lead(way)]):
         return False
-    _glide_clear(o, act, way, k[K_CRUISE], k)
+    if not _glide_clear(o, act, way, k[K_CRUISE], k) and timed:
+        _wheels(act, 0.0, 1.5, k)
     return True
 
 
@@ -493,13 +532,25 @@ def _waits(o, op: int, box: int, grip: int, f, n, k) -> bool:
     if op == OP_RECEIVE_RULE:
         if box > 0 or n[S.NOTES] > 0:
             return False  # a rule id, or a notification: the wait ends
-        return o[grip] > 0 or o[grip + 1] > 0  # connected to nobody: it ends
+        if o[grip + 1] > 0:
+            return True
+        if o[grip] <= 0:
+            return False  # connected to nobody: it ends
+        return _holds_on(f, k)
     if o[grip + 1] > n[S.COUNT] or f[S.W_GOAL] == 0.0:
         return False  # a robot gripped the slot, or its patience is yet to be drawn
     f[S.W_TIME] += k[K_DT]  # OnTerrain.slot_lapse
     if o[grip] > 0:
         f[S.W_TIME] = 0.0
+        return o[grip + 1] > 0 or _holds_on(f, k)
     return f[S.W_TIME] <= f[S.W_GOAL]
+
+
+@numba.njit(cache=True, inline="always")
+def _holds_on(f, k) -> bool:
+    """``OnTerrain.held_too_long`` short of letting go: False where it lets go."""
+    f[S.TIMER] += k[K_DT]
+    return f[S.TIMER] <= k[K_HOLD_PATIENCE]
 
 
 @numba.njit(cache=True)
@@ -525,7 +576,7 @@ def _connect(o, g, cam, grip: int, f, n, leds, act, k) -> bool:
     if not seen:
         n[S.GRIPPER] = 0
         f[S.UNSEEN] += k[K_DT]
-        return not f[S.UNSEEN] > k[K_WAIT]  # past its wait it wanders: Python's
+        return f[S.UNSEEN] <= k[K_WAIT] or _wander(o, g, False, f, n, act, k)  # past its wait
     f[S.UNSEEN] = 0.0
     if _is_drop(g[FRONT]) or _is_drop(g[LEFT]) or _is_drop(g[RIGHT]):  # OnTerrain.steer_clear
         f[S.LEG] = 0.0
@@ -559,8 +610,10 @@ def _connect(o, g, cam, grip: int, f, n, leds, act, k) -> bool:
     to_stand = math.sqrt(sx * sx + sy * sy)
     n[S.GRIPPER] = 0
     f[S.TIMER] += k[K_DT]
-    if f[S.TIMER] > 40.0:
-        return False  # this slot has not worked out for a while: it wanders, Python's
+    if f[S.TIMER] > 40.0:  # this slot has not worked out for a while: it wanders
+        if f[S.TIMER] > 50.0:
+            f[S.TIMER] = 0.0
+        return _wander(o, g, False, f, n, act, k)
     if n[S.COUNT] == 0 and to_stand > 0.02:
         best = math.inf  # another free robot (blue) nearer the slot: let it go first
         for j in range(cam.shape[0]):
@@ -659,8 +712,8 @@ def kernel_steps(obs, floats, ints, leds, ground, inbox, lx, ly, lb, cam_at: int
                 if not _walk(o, g, cam, op, inbox[b, i], grip, lx[b, i], ly[b, i], lb[b, i], f, n, row_leds,
                              row_ground, act, k):
                     continue
-            elif op == OP_RETREAT:
-                if not _retreat(o, g, f, n, act, k):
+            elif op == OP_RETREAT or op == OP_RETREAT_TIMED:
+                if not _retreat(o, g, op == OP_RETREAT_TIMED, f, n, act, k):
                     continue
             elif op == OP_CONNECT:
                 if not _connect(o, g, cam, grip, f, n, row_leds, act, k):

@@ -13,7 +13,7 @@ from swarmenv.swarmorph import fast
 from swarmenv.swarmorph.errors import SymbolError
 from swarmenv.swarmorph.on_terrain import OnTerrain, TerrainBehaviour
 from swarmenv.swarmorph.program import SLOTS, Command, Condition, If, Jump, Label, Program
-from swarmenv.swarmorph.state import OP, RobotStore, RobotView
+from swarmenv.swarmorph.state import ARG, DRAWS, KEY, OP, RobotStore, RobotView
 from swarmenv.swarmorph.symbols import decode, encode
 
 __all__ = ["ScriptController", "compile_program"]
@@ -111,8 +111,10 @@ class ScriptController:
     :mod:`swarmenv.swarmorph.on_terrain` (``behaviour`` holds their numbers), the
     conditions read the terrain's ground codes and object sensor, ``Connect()`` gives up
     once no slot has been in view for ``behaviour.connect_patience`` seconds, a lone robot's
-    ``OpenConnSlot()`` gives up after ``behaviour.slot_patience`` seconds, and
-    ``ReceiveRuleID()`` by a robot connected to nobody ends at once, ``receivedruleid`` unset.
+    ``OpenConnSlot()`` gives up after ``behaviour.slot_patience`` seconds,
+    ``ReceiveRuleID()`` by a robot connected to nobody ends at once, ``receivedruleid`` unset,
+    and a robot that grips another and that nobody grips lets go after waiting
+    ``behaviour.hold_patience`` seconds in either.
     """
 
     def __init__(self, config: SBotSwarmConfig, scripts: Program | Sequence[Program], seed: int = 0,
@@ -143,7 +145,12 @@ class ScriptController:
         self.robots = [[RobotView(self.store, b, i, p, list(c))
                         for i, (p, c) in enumerate(zip(self.scripts, codes, strict=True))]
                        for b in range(n_worlds)]
-        for world in self.robots:
+        for b, world in enumerate(self.robots):
+            # on the terrain each robot draws from its own stream (fast.uniform), so that the
+            # compiled steps and Python's draw alike whichever of them steps it
+            keys = np.random.SeedSequence(self.seed, spawn_key=(b, 1)).generate_state(len(world), np.uint64)
+            self.store.ints[b, :, KEY] = keys.view(np.int64)
+            self.store.ints[b, :, DRAWS] = 0
             for robot in world:
                 robot._n[OP] = self._op(robot)
         self.bad_frames = np.zeros(n_worlds, dtype=np.int64)
@@ -192,12 +199,16 @@ class ScriptController:
 
     @staticmethod
     def _op(robot: RobotView) -> int:
-        """What the kernel makes of the instruction at the robot's program counter."""
+        """What the kernel makes of the instruction at the robot's program counter (a timed
+        ``Retreat``'s seconds into the robot's ``ARG``)."""
         if robot.pc >= len(robot.code) or robot.code[robot.pc][0] != "do":
             return fast.OP_OTHER
         cmd = robot.code[robot.pc][1]
-        if cmd.name == "Retreat":  # the kernel backs off reflective floor; a timed retreat is Python's
-            return fast.OP_RETREAT if not cmd.args else fast.OP_OTHER
+        if cmd.name == "Retreat":
+            if not cmd.args:
+                return fast.OP_RETREAT
+            robot._f[ARG] = cmd.args[0]
+            return fast.OP_RETREAT_TIMED
         return _OPS.get(cmd.name, fast.OP_OTHER)
 
     # ------------------------------------------------------------ the program
@@ -324,9 +335,12 @@ class ScriptController:
             if robot.notes > 0:  # a notification from a robot gripping me ends the wait
                 robot.notes -= 1
                 return False
-            if self.terrain is not None and o[self._grip] <= 0 and o[self._grip + 1] <= 0:
-                robot.rule_id = None  # connected to nobody: there is nothing to receive
-                return False
+            if self.terrain is not None and o[self._grip + 1] <= 0:
+                if o[self._grip] <= 0:
+                    robot.rule_id = None  # connected to nobody: there is nothing to receive
+                    return False
+                if self.terrain.held_too_long(robot):
+                    return False
             return None
         if name == "ReceiveScript":
             if len(robot.inbox) >= 2:
@@ -395,8 +409,12 @@ class ScriptController:
             self._wheels(action, 0.0, math.copysign(1.5, step))
             return
         if robot.leg <= 0.0:
-            robot.leg = float(rng.uniform(2.0, 8.0))
-            robot.turn = float(rng.uniform(-2.0, 2.0))
+            if self.terrain is not None:  # the robot's own stream, as the compiled steps draw
+                robot.leg = fast.uniform(robot._n, 2.0, 8.0)
+                robot.turn = fast.uniform(robot._n, -2.0, 2.0)
+            else:
+                robot.leg = float(rng.uniform(2.0, 8.0))
+                robot.turn = float(rng.uniform(-2.0, 2.0))
         robot.leg -= cfg.dt
         self._wheels(action, cfg.bot.cruise_speed, 0.0)
 

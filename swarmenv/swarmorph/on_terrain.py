@@ -33,6 +33,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from swarmenv.sim.ground import FLOOR, HOLE, LEFT_BAR, PIPE, REFLECTIVE, RIGHT_BAR
+from swarmenv.swarmorph import fast
 from swarmenv.swarmorph.state import WalkView
 
 __all__ = ["OnTerrain", "TerrainBehaviour"]
@@ -96,6 +97,10 @@ class TerrainBehaviour:
     """An entity's ``Phototaxis()`` ends this long (s) after it set off, unless a sensor reads a hole."""
     slot_patience: float = 200.0
     """``OpenConnSlot()`` by a robot gripping none gives up once no robot has gripped it for this long (s)."""
+    hold_patience: float = 300.0
+    """A robot that grips another, and that no robot grips, lets go once it has waited this long
+    (s) in ``OpenConnSlot()`` or ``ReceiveRuleID()``: a structure whose newest member waits for
+    good (two lines of two, each waiting for robots the other holds) comes apart from its end."""
     lapse_distance: float = 0.15
     """... and it then backs away from the light this far (m), off the task it had met."""
     lapse_ignore: float = 120.0
@@ -349,8 +354,9 @@ class OnTerrain:
                 robot.flags.add("hole-detected")
                 # the walk goes on, after the script's retreat, turned away from the hole: on its
                 # old heading it would only meet the hole again
-                robot.turn = float(rng.choice((-1.0, 1.0)) * rng.uniform(*self.p.hole_turn))
-                robot.leg = float(rng.uniform(2.0, 8.0))
+                way = 1.0 if fast.uniform(robot._n, 0.0, 1.0) < 0.5 else -1.0
+                robot.turn = way * fast.uniform(robot._n, *self.p.hole_turn)
+                robot.leg = fast.uniform(robot._n, 2.0, 8.0)
                 return False
             w.mode = "hole"
             return None
@@ -426,8 +432,8 @@ class OnTerrain:
     def _leave(self, w: WalkView, rng) -> None:
         """Give way: back away (distance drawn into ``goal``), then rest (time into ``seen``)."""
         w.mode, w.phase, w.dist, w.jam = "giveway", "away", 0.0, 0.0
-        w.goal = float(rng.uniform(*self.p.leave_distance))
-        w.seen = float(rng.uniform(*self.p.rest_time))
+        w.goal = fast.uniform(w._n, *self.p.leave_distance)
+        w.seen = fast.uniform(w._n, *self.p.rest_time)
         w.floor[:], w.band[:] = False, False  # the way back in is a new approach
 
     def _held_up(self, w: WalkView, o) -> bool:
@@ -571,6 +577,18 @@ class OnTerrain:
         w.mode, w.phase, w.ignore = "go", "", self.p.object_ignore
         return None
 
+    # -------------------------------------------------- a wait that is over
+    def held_too_long(self, robot) -> bool:
+        """In ``OpenConnSlot()`` or ``ReceiveRuleID()``, by a robot that grips another and
+        that no robot grips (the caller's test): once the statement has lasted ``hold_patience``,
+        the robot lets go (``receivedruleid`` unset) and the statement ends. True then."""
+        robot.timer += self.dt
+        if robot.timer <= self.p.hold_patience:
+            return False
+        robot.gripper, robot.rule_id = False, None
+        robot.leds[:] = BLUE
+        return True
+
     # -------------------------------------------------- a lapsed invitation
     def slot_lapse(self, robot, o: np.ndarray, action: np.ndarray, rng) -> bool | None:
         """``OpenConnSlot()`` of a robot that grips none (alone, or the root of its structure)
@@ -581,10 +599,12 @@ class OnTerrain:
         ends. None while it waits."""
         w: WalkView = robot.ts
         if w.goal == 0.0:
-            w.goal = self.p.slot_patience * float(rng.uniform(0.5, 1.5))
+            w.goal = self.p.slot_patience * fast.uniform(robot._n, 0.5, 1.5)
         w.time += self.dt
         if o[self.grip] > 0:
-            w.time = 0.0  # part of a structure that waits for its robots
+            w.time = 0.0  # part of a structure that waits for its robots ...
+            if o[self.grip + 1] <= 0 and self.held_too_long(robot):
+                return False  # ... for too long: it lets go
         if w.time <= w.goal:
             return None
         robot.leds[:] = BLUE

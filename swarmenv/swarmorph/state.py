@@ -28,16 +28,19 @@ WAIT_FLAGS: tuple[str, ...] = ("", *FLAGS)
 TIMER, TURN, UNSEEN, LEG, SHY = range(5)
 (W_SIDE, W_DIST, W_GOAL, W_SEEN, W_WAITED, W_PAUSED, W_CALM, W_IGNORE, W_TIME, W_TURN, W_BUMPS,
  W_JAM) = range(5, 17)
-N_FLOATS = 17
+W_END = 17
+ARG = 17  # the number the instruction at pc takes (a timed Retreat's seconds), set with OP
+N_FLOATS = 18
 # int fields
 PC, FRESH, COUNT, NOTES, RULE_ID, FLAG_BITS, GRIPPER = range(7)
 W_MODE, W_PHASE, W_CODE, W_FLAG, W_OVER_HOLE, W_SET_OFF, W_ARMED = range(7, 14)
 OP = 14  # what the instruction at pc is (swarmenv.swarmorph.fast's OP_*)
-N_INTS = 15
+KEY, DRAWS = 15, 16  # on the terrain, the robot's own random stream: its key, draws taken
+N_INTS = 17
 NO_RULE = -1
 """``rule_id`` of a robot that has received none."""
 
-WALK_FLOATS = np.zeros(N_FLOATS - W_SIDE)
+WALK_FLOATS = np.zeros(W_END - W_SIDE)
 WALK_FLOATS[W_SIDE - W_SIDE] = 1.0  # along a hole's edge: +1 toward the left of the light
 WALK_INTS = np.zeros(OP - W_MODE, dtype=np.int64)
 
@@ -49,7 +52,7 @@ class RobotStore:
         shape = (n_worlds, n_robots)
         self.floats = np.zeros((*shape, N_FLOATS))
         self.floats[..., UNSEEN] = 1e9
-        self.floats[..., W_SIDE:] = WALK_FLOATS
+        self.floats[..., W_SIDE:W_END] = WALK_FLOATS
         self.ints = np.zeros((*shape, N_INTS), dtype=np.int64)
         self.ints[..., FRESH] = 1
         self.ints[..., RULE_ID] = NO_RULE
@@ -61,7 +64,7 @@ class RobotStore:
 
     def reset_walk(self, b: int, i: int) -> None:
         """Robot ``i`` of world ``b`` starts a new behaviour: a fresh walk state."""
-        self.floats[b, i, W_SIDE:] = WALK_FLOATS
+        self.floats[b, i, W_SIDE:W_END] = WALK_FLOATS
         self.ints[b, i, W_MODE:OP] = WALK_INTS
         self.ground[b, i] = False
 
