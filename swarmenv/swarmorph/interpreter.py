@@ -282,7 +282,7 @@ class ScriptController:
                     robot.leds[:] = BLUE
             if self.terrain is not None:
                 walk = self.terrain.random_walk if name == "RandomWalk" else self.terrain.phototaxis
-                return walk(robot, o, rng, action)
+                return walk(robot, o, action)
             if o[0:4].any():
                 robot.flags.add("hole-detected")
                 return False
@@ -301,7 +301,7 @@ class ScriptController:
                 robot.leds[sector] = RED
                 return False
             if self.terrain is not None:  # an invitation nobody takes up lapses
-                return self.terrain.slot_lapse(robot, o, action, rng)
+                return self.terrain.slot_lapse(robot, o, action)
             return None
         if name in ("SearchForConnSlot", "Connect"):
             if o[self._grip] > 0:

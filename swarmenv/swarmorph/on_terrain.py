@@ -256,7 +256,7 @@ class OnTerrain:
         return True
 
     # ------------------------------------------------------------ behaviours
-    def phototaxis(self, robot, o: np.ndarray, rng, action: np.ndarray) -> bool | None:
+    def phototaxis(self, robot, o: np.ndarray, action: np.ndarray) -> bool | None:
         w: WalkView = robot.ts
         g = self.ground(o)
         connected = o[self.grip] > 0 or o[self.grip + 1] > 0
@@ -266,11 +266,11 @@ class OnTerrain:
             return self._entity(robot, w, o, g, action, connected)
         if w.mode == "entity":
             w.mode, w.set_off = "go", False  # the entity came apart before any hole: on alone
-        return self._free(robot, w, o, g, rng, action, walk=False)
+        return self._free(robot, w, o, g, action, walk=False)
 
-    def random_walk(self, robot, o: np.ndarray, rng, action: np.ndarray) -> bool | None:
+    def random_walk(self, robot, o: np.ndarray, action: np.ndarray) -> bool | None:
         w: WalkView = robot.ts
-        return self._free(robot, w, o, self.ground(o), rng, action, walk=True)
+        return self._free(robot, w, o, self.ground(o), action, walk=True)
 
     def _entity(self, robot, w: WalkView, o, g, action, connected: bool) -> bool | None:
         w.mode = "entity"
@@ -310,7 +310,7 @@ class OnTerrain:
         w.floor |= g == FLOOR
         return done
 
-    def _free(self, robot, w: WalkView, o, g, rng, action, walk: bool) -> bool | None:
+    def _free(self, robot, w: WalkView, o, g, action, walk: bool) -> bool | None:
         robot.leds[:] = BLUE
         self._still(action)
         band = not walk and self._band_end(w, g, 0.0, abs(self.light(o)) < math.pi / 4) and not w.over_hole
@@ -329,7 +329,7 @@ class OnTerrain:
         if w.mode == "object":
             return self._object(robot, w, o, action)
         if w.mode == "edge":
-            return self._edge(robot, w, o, g, rng, action)
+            return self._edge(robot, w, o, g, action)
         if w.mode == "giveway":
             return self._give_way(w, o, action)
         if self._paused(o, w):
@@ -381,10 +381,10 @@ class OnTerrain:
             return False  # the end of the reflective material
         if not walk and self._held_up(w, o):
             if self._robot_ahead(o):  # a crowd: give way
-                self._leave(w, rng)
+                self._leave(w)
                 return None
             return False  # a wall, the arena's end, or an object it may not push: the obstacle met
-        self.ctl._wander(robot, o, rng, action, phototaxis=not walk)
+        self.ctl._wander(robot, o, None, action, phototaxis=not walk)
         return None
 
     def _paused(self, o, w: WalkView) -> bool:
@@ -429,7 +429,7 @@ class OnTerrain:
         lit = self.leds(o)
         return bool(((lit[:, 0] > 0) & (lit[:, 2] <= self.p.crowd_range)).any())
 
-    def _leave(self, w: WalkView, rng) -> None:
+    def _leave(self, w: WalkView) -> None:
         """Give way: back away (distance drawn into ``goal``), then rest (time into ``seen``)."""
         w.mode, w.phase, w.dist, w.jam = "giveway", "away", 0.0, 0.0
         w.goal = fast.uniform(w._n, *self.p.leave_distance)
@@ -458,7 +458,7 @@ class OnTerrain:
             w.mode, w.phase = "go", ""
         return None
 
-    def _edge(self, robot, w: WalkView, o, g, rng, action) -> bool | None:
+    def _edge(self, robot, w: WalkView, o, g, action) -> bool | None:
         p = self.p
         b = self.light(o)
         target = -w.side * math.pi / 2  # the light's bearing while going along the edge
@@ -476,7 +476,7 @@ class OnTerrain:
                 if self._robot_ahead(o):
                     w.bumps += 1.0
                     if w.bumps >= p.edge_patience:
-                        self._leave(w, rng)
+                        self._leave(w)
                         return None
                 # (a bar code under the sensor then is one to get off first, and measure anew)
                 w.side, w.phase, w.goal, w.armed = -w.side, "turn", float(code in BARS), False
@@ -590,7 +590,7 @@ class OnTerrain:
         return True
 
     # -------------------------------------------------- a lapsed invitation
-    def slot_lapse(self, robot, o: np.ndarray, action: np.ndarray, rng) -> bool | None:
+    def slot_lapse(self, robot, o: np.ndarray, action: np.ndarray) -> bool | None:
         """``OpenConnSlot()`` of a robot that grips none (alone, or the root of its structure)
         and that no robot has gripped for its patience (``slot_patience`` times a factor drawn
         from 0.5..1.5 as the slot opens): it closes the slot, forgets the task it had met (its
