@@ -89,7 +89,7 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     ``ReceiveRuleID()``, ``Connect()``, ``Retreat()`` or ``Retreat(3s)`` with random
     connections, on random readings: each step the kernel takes gives Python's action and
     state; the rest it leaves as they were."""
-    from swarmenv.sim.ground import LEFT_BAR, RIGHT_BAR
+    from swarmenv.sim.ground import LEFT_BAR, REFLECTIVE, RIGHT_BAR
     from swarmenv.swarmorph import parse
     from swarmenv.swarmorph import state as S
 
@@ -174,6 +174,14 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     clear = leg_over & (rng.random(n) < 0.5)  # ... on open floor, nothing in view
     obs[0, clear, 0:4], obs[0, clear, 6:14], obs[0, clear, 19 + 4 * k] = 0.0, 0.0, 0.0
     cam[0, clear] = 0.0
+    # random walks on the reflective band, some with robots in the way off it
+    band = (np.arange(n) % 6 == 1) & (np.arange(n) % 13 != 0) & (rng.random(n) < 0.5)
+    obs[0, band, 0:4] = REFLECTIVE
+    st.ints[0, band, S.W_MODE] = S.MODES.index("go")
+    for i in np.nonzero(band)[0][::2]:  # the way off, and along it to the left, blocked
+        sector = round(np.angle(-np.exp(1j * light[0, i])) / (np.pi / 4)) % 8
+        obs[0, i, 6:14] = 0.0
+        obs[0, i, [6 + sector, 6 + (sector + 2) % 8]] = 0.9
     before = {a: getattr(st, a).copy() for a in ("floats", "ints", "leds", "ground")}
     fast = np.zeros((1, n, 14))
     fast[..., 11:13] = -1.0
@@ -192,6 +200,7 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     assert 0.1 < handled[np.arange(n) % 6 == 5].mean() < 0.9  # Connect()
     assert 0.1 < handled[np.arange(n) % 13 == 0].mean() < 0.9  # Retreat()
     assert 0.1 < handled[timed].mean() < 0.9  # Retreat(3s)
+    assert 0.3 < handled[band].mean()  # the kernel glides them off (or along) the band
     drew = after["ints"][0, :, S.DRAWS] > before["ints"][0, :, S.DRAWS]
     assert drew[handled].sum() >= 5  # new legs, of random walks and of Connect()'s wandering
     entity = np.zeros(n, dtype=bool)

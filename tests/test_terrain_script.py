@@ -184,6 +184,18 @@ def test_phototaxis_held_up_by_robots_gives_way_and_held_up_by_a_wall_ends():
     assert held >= 15.0 and robot.flags == set() and robot.ts.mode == "go"
 
 
+def test_a_huddle_of_random_walks_on_the_band_gets_off_it():
+    # four robots touching on the reflective band: each one's way off (away from the light)
+    # is blocked by another, so some go along the band first; none stays on it
+    x, y, d = T.band_x + T.band / 2, 0.5, 2 * R + 0.004
+    xy = [(x, y), (x + d, y), (x, y + d), (x + d, y + d)]
+    env, ctl = _placed(xy, [0.0, 1.6, -1.6, 3.1], [parse("RandomWalk();")] * 4)
+    ctl.reset(1)
+    on_band = lambda: (np.abs(env.core.pos[0, :, 0] - x - d / 2) < T.band / 2 + R).any()  # noqa: E731
+    assert on_band()
+    _run(env, ctl, lambda: not on_band(), 60.0)
+
+
 def test_phototaxis_stops_at_the_gap_facing_the_light():
     env, ctl = _placed([(3.5, 0.4)], [-0.3], [parse("Phototaxis(); StopExecution();")])
     _run(env, ctl, lambda: ctl.robots[0][0].pc == 1, 30.0)

@@ -365,11 +365,16 @@ class OnTerrain:
             away = _wrap(b + math.pi)
             lead = _lead(b)
             beyond = g[(BACK, FRONT, RIGHT, LEFT)[lead]] in SHINY and g[lead] not in SHINY
-            if ((g[BACK] in SHINY or beyond) and not IS_DROP[g].any()
-                    and self._glide_clear(o, action, away, self.bot.cruise_speed)):
+            if (g[BACK] in SHINY or beyond) and not IS_DROP[g].any():
                 # on it, or met from beyond (the light's side): get off it, or back across it,
-                # away from the light (not over the bridged hole behind it, though)
-                return None
+                # away from the light (not over the bridged hole behind it, though); robots in
+                # the way: along it, to the left or the right (a huddle on the band would
+                # otherwise turn on the spot for good)
+                v = self.bot.cruise_speed
+                if (self._glide_clear(o, action, away, v)
+                        or self._glide_clear(o, action, _wrap(away + math.pi / 2), v)
+                        or self._glide_clear(o, action, _wrap(away - math.pi / 2), v)):
+                    return None
             if not w.turn:  # turn toward the freer side, and keep turning that way until off it
                 prox = o[6:14]
                 crowd = (prox[5] + prox[6] + prox[7]) - (prox[1] + prox[2] + prox[3])  # right − left
