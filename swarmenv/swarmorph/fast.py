@@ -1,13 +1,14 @@
 """The commonest interpreter steps compiled, on the terrain, for all robots at once.
 
 On the terrain, nearly every robot-step is a robot in the middle of ``Phototaxis()`` (alone
-or in an entity), ``RandomWalk()``, ``Connect()``, ``Retreat()``, or waiting in
+or in an entity), ``RandomWalk()``, ``Connect()``, ``Retreat()`` (timed or not), or waiting in
 ``OpenConnSlot()`` / ``ReceiveRuleID()``. :func:`kernel_steps` runs those steps for all robots
 at once, with the arithmetic of :mod:`swarmenv.swarmorph.on_terrain` and of the interpreter
 (``_free``, ``_edge``, ``_entity``, ``_approach``, ...) written again as a numba kernel,
-operation for operation, so the bits are the same. A robot whose step would do anything else
-(end its statement, set a flag, meet an object, draw a random number, take a symbol) is left
-untouched and marked for the Python interpreter, which then runs its whole step.
+operation for operation, so the bits are the same. Random numbers come from each robot's own
+stream (:func:`uniform`), which both sides draw from alike. A robot whose step would do
+anything else (end its statement, set a flag, meet an object, give way to a crowd, take a
+symbol) is left untouched and marked for the Python interpreter, which then runs its whole step.
 ``tests/test_swarmorph_fast.py`` checks that runs with and without the kernel emit the same
 actions, bit for bit, and that random robots in every state the kernel takes step alike.
 """
