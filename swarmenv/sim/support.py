@@ -283,6 +283,15 @@ def _nearest_only(centre: np.ndarray, foot: FootSpec) -> bool:
     return bool(gap > 1e-9 * (1.0 + float(np.abs(centre).max(initial=0.0))))
 
 
+def _centres_of_mass(p: np.ndarray, ent: np.ndarray, n_ent: int) -> tuple[np.ndarray, np.ndarray]:
+    """Robots per entity ``[n_ent]`` and each entity's centre of mass ``[n_ent, 2]`` (the mean
+    of its robots' centres ``p[n, 2]``, ``ent[n]`` their entities; NaN for an empty one)."""
+    count = np.bincount(ent, minlength=n_ent)
+    with np.errstate(invalid="ignore"):
+        com = np.stack([np.bincount(ent, p[:, k], n_ent) for k in (0, 1)], -1) / count[:, None]
+    return count, com
+
+
 def support_depth(pos: np.ndarray, labels: np.ndarray, ground: GroundMap,
                   foot: FootSpec = FootSpec()) -> np.ndarray:
     """How far ``[B, R]`` each robot's entity has its centre of mass inside its support
@@ -301,8 +310,7 @@ def support_depth(pos: np.ndarray, labels: np.ndarray, ground: GroundMap,
     p = flat[idx]
     _, ent = np.unique(lab[idx], return_inverse=True)
     n_ent = int(ent.max()) + 1
-    count = np.bincount(ent, minlength=n_ent)
-    com = np.stack([np.bincount(ent, p[:, k], n_ent) for k in (0, 1)], -1) / count[:, None]
+    count, com = _centres_of_mass(p, ent, n_ent)
     k = np.arange(foot.directions)
     u = np.stack([np.cos(2 * np.pi * k / foot.directions),
                   np.sin(2 * np.pi * k / foot.directions)], -1)           # [D, 2]
@@ -339,9 +347,8 @@ def _on_whole_discs(p: np.ndarray, lab: np.ndarray, n_labels: int, ground: Groun
     side's length, at most H's diameter, 2·(the farthest centre from the centre of mass +
     radius). The centre of mass is then at least radius − (that + radius)·tan(π/D) inside the
     traced hull: past ``margin``, it stands."""
-    count = np.bincount(lab, minlength=n_labels)
     touched = np.bincount(lab, weights=ground.near_hole(p, foot.radius), minlength=n_labels) > 0
-    com = np.stack([np.bincount(lab, p[:, k], n_labels) for k in (0, 1)], -1) / np.maximum(count, 1)[:, None]
+    _, com = _centres_of_mass(p, lab, n_labels)
     off = p - com[lab]
     far = np.zeros(n_labels)
     np.maximum.at(far, lab, np.sqrt(off[:, 0] * off[:, 0] + off[:, 1] * off[:, 1]))
