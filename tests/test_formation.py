@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -18,6 +19,7 @@ from swarmenv.envs.formation.shapes import (
     chain_place,
     nn_error,
 )
+from swarmenv.sim.seeding import world_seeds
 
 
 @pytest.mark.parametrize("config", [
@@ -159,22 +161,23 @@ def test_bad_config_and_actions():
 
 
 def _runs(name: str, robots: int, steps: int = 2000, worlds: int = 5,
-          drop: tuple[int, int] | None = None):
+          drop: tuple[int, int | list[int]] | None = None, seed: int | list[int] = 0):
     """Run a reference controller in ``worlds`` seeded worlds; ``drop`` = (step, robot)
-    removes that robot in every world mid-run."""
+    removes that robot (or robot ``drop[1][b]`` in world ``b``) in every world mid-run."""
     from swarmenv.envs.formation.controllers import formation_of, make_controller
 
     env = swarmenv.batched_env("formation", n_worlds=worlds, robots=robots, formation=formation_of(name),
                                lifetime=steps)
-    obs = env.reset(seed=0)
+    obs = env.reset(seed=seed)
     ctrl = make_controller(name, env.config)
     start = env.core.metrics()["error"]
     before = None
     for t in range(steps):
         if drop is not None and t == drop[0]:
             before = env.core.metrics()
+            who = drop[1] if isinstance(drop[1], list) else [drop[1]] * worlds
             for b in range(worlds):
-                env.remove(b, drop[1])
+                env.remove(b, who[b])
             obs = env.core.observe()
         obs, *_, info = env.step(ctrl.act(obs))
     return start, before, info
@@ -183,18 +186,34 @@ def _runs(name: str, robots: int, steps: int = 2000, worlds: int = 5,
 LATTICES = ["physicomimetics-triangle", "physicomimetics-square"]
 CHAIN_NAMES = ["chain-line", "chain-column", "chain-wedge", "chain-diamond"]
 
+# 7 robots: the drop at step 800 of 1600; 20 robots: at step 1500 of 2500 (chains of 20
+# form in 700-1250 steps at seed 0). ``who`` 0 is the chain's conductor, the others robots of
+# an arm.
+_DROPS = {7: (1600, 800, (0, 3)), 20: (2500, 1500, (0, 10))}
+
+
+@functools.cache
+def _dropout_runs(name: str, robots: int):
+    """The 5 worlds of ``reset(seed=0)`` twice over, one copy losing each robot of
+    ``_DROPS``: a world depends only on its seed, so one batch serves every test below."""
+    steps, drop, who = _DROPS[robots]
+    seeds = world_seeds(0, 5, np.random.default_rng())
+    return _runs(name, robots, steps=steps, worlds=10, seed=seeds * 2,
+                 drop=(drop, [who[0]] * 5 + [who[1]] * 5))
+
 
 # The bounds the closing note states: formed = nearest-neighbour error < 0.1 R and angular
 # error < 10° (lattices), or chain shape error < 0.1 R (chains), within 2000 steps (200 s)
-# for 7 and 20 robots, in all 5 seeded worlds, and the error still below 0.15 at the end;
-# 100 robots: slow-marked tests.
+# for 7 and 20 robots, in all 5 seeded worlds: here by the step of the drop (800 and 1500),
+# and again with one robot fewer at the end; 100 robots: slow-marked tests.
 @pytest.mark.parametrize("name", LATTICES + CHAIN_NAMES)
 @pytest.mark.parametrize("robots", [7, 20])
 def test_reference_controllers_form_from_random_starts(name: str, robots: int):
-    start, _, info = _runs(name, robots)
-    assert (info["formed_at"] >= 0).all(), info["formed_at"]
+    start, before, _ = _dropout_runs(name, robots)
     assert (start > 0.2).all()  # from far off
-    assert (info["error"] < 0.15).all(), info["error"]  # and still close at the end
+    assert (before["formed_at"] >= 0).all(), before["formed_at"]
+    assert before["formed"].all(), before["error"]  # and still formed at the drop
+    np.testing.assert_array_equal(before["error"][:5], before["error"][5:])  # twins until then
 
 
 @pytest.mark.parametrize("name", LATTICES + CHAIN_NAMES)
@@ -237,17 +256,15 @@ def test_a_robot_hanging_at_a_diagonal_flips_its_spin_and_joins(patience):
         assert info["formed"][0], info  # nearest-neighbour error < 0.1, angles < 10°
 
 
-# 7 robots: the drop at step 800 of 1600; 20 robots: at step 1500 of 2500 (chains of 20
-# form in 700-1250 steps at seed 0).
 @pytest.mark.parametrize("name", LATTICES + CHAIN_NAMES)
 @pytest.mark.parametrize(("robots", "who"), [(7, 0), (7, 3), (20, 0), (20, 10)])
 def test_the_formation_survives_a_robot_dropping_out(name: str, robots: int, who: int):
     """``who`` 0 is the chain's conductor, the others robots of an arm."""
-    steps, drop = (1600, 800) if robots == 7 else (2500, 1500)
-    _, before, info = _runs(name, robots, steps=steps, drop=(drop, who))
-    assert before["formed"].all(), before["error"]  # formed before the drop ...
-    assert info["active"].tolist() == [robots - 1] * 5
-    assert info["formed"].all(), info["error"]  # ... and again with one robot fewer
+    _, before, info = _dropout_runs(name, robots)
+    mine = slice(0, 5) if who == _DROPS[robots][2][0] else slice(5, 10)
+    assert before["formed"][mine].all(), before["error"]  # formed before the drop ...
+    assert info["active"][mine].tolist() == [robots - 1] * 5
+    assert info["formed"][mine].all(), info["error"]  # ... and again with one robot fewer
 
 
 # 100 robots: the lattices within 4000 steps, the chains within 12000 (a chain grows one

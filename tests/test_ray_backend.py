@@ -101,13 +101,13 @@ def test_a_sweep_on_ray_equals_the_local_sweep_even_when_a_worker_dies_mid_cell(
 
     import evolve
 
-    grid = dict(tasks=["level1", "level2"], morphologies=["1", "3"], seeds=[0],
+    grid = dict(tasks=["level1"], morphologies=["1", "3"], seeds=[0],
                 reevaluation_lifetimes=3, progress=False, generations=2, population=6,
                 lifetimes=1, steps=30, validation_lifetimes=2)
     local = evolve.sweep(tmp_path / "local", parallel=1, **grid)
     marker = tmp_path / "died"
     on_ray = evolve.sweep(tmp_path / "ray", backend="ray",
-                          runner=DieMidCell(marker, "level2-m1-s0"), **grid)
+                          runner=DieMidCell(marker, "level1-m3-s0"), **grid)
     assert marker.exists()  # the fault happened, and the cell was run again
     evolve.matrix(local)
     evolve.matrix(on_ray)

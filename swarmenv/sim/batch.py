@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import gc
+from collections.abc import Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from functools import cache
 from itertools import pairwise
 
@@ -19,7 +21,7 @@ try:  # pymunk's own cffi handles: lets a batch call skip per-call set-up (see _
 except ImportError:  # pragma: no cover - other pymunk builds fall back to the public API
     _ffi = _lib = None
 
-__all__ = ["WorldBatch", "check_threads"]
+__all__ = ["COLLECT_FROM", "WorldBatch", "building", "check_threads"]
 
 
 def check_threads(threads: int) -> int:
@@ -27,6 +29,33 @@ def check_threads(threads: int) -> int:
     if not isinstance(threads, (int, np.integer)) or isinstance(threads, bool) or threads < 1:
         raise ValueError(f"threads must be a positive integer, got {threads!r}")
     return int(threads)
+
+
+COLLECT_FROM = 64
+"""Dropped worlds from which a reset frees them with a full garbage collection of its own."""
+
+
+@contextmanager
+def building(dropped: int) -> Iterator[None]:
+    """Around the building of a batch's new worlds, after the old ones' references are dropped.
+
+    pymunk objects sit in reference cycles (their C handles), so dropped worlds wait for the
+    cyclic collector. A full collection costs about the whole heap (0.1-0.3 s with torch
+    loaded): worth it for ``dropped >= COLLECT_FROM`` worlds, whose garbage would trigger
+    one soon anyway, but not for a one-world episode, whose ~1000 objects Python's own
+    collector frees with other garbage later. Collection passes are kept out of the
+    building itself, which they would slow down threefold. The worlds built do not depend
+    on when the old ones are freed.
+    """
+    was_on = gc.isenabled()
+    if dropped >= COLLECT_FROM:
+        gc.collect()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_on:
+            gc.enable()
 
 
 @cache

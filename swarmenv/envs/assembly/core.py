@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import gc
 import math
 from collections.abc import Sequence
 
@@ -12,7 +11,7 @@ import pymunk
 from swarmenv.envs.assembly.config import SBotSwarmConfig
 from swarmenv.sensing.camera import camera
 from swarmenv.sensing.proximity import cone_proximity
-from swarmenv.sim.batch import WorldBatch
+from swarmenv.sim.batch import WorldBatch, building
 from swarmenv.sim.drive import wheel_velocities
 from swarmenv.sim.messaging import Links
 from swarmenv.sim.sbot import SBots
@@ -64,16 +63,17 @@ class AssemblyCore:
         self.seeds, self._rng = reset_seeds(seed, self.n_worlds, self._rng)
         self.rngs = [np.random.default_rng(s) for s in self.seeds]
         starts = [self._start(rng) for rng in self.rngs]
+        dropped = 0 if self.io is None else self.n_worlds
         self.io = None
-        gc.collect()
-        controls = pymunk.Space()
         self.worlds, self.bots, self.links = [], [], []
-        for _ in range(self.n_worlds):
-            w = self._world(controls)
-            self.bots.append(SBots(w, cfg.bot, self.n_robots))
-            self.links.append(Links(self.n_robots, cfg.bandwidth))
-            self.worlds.append(w)
-        self.io = WorldBatch(self.worlds)
+        controls = pymunk.Space()
+        with building(dropped):
+            for _ in range(self.n_worlds):
+                w = self._world(controls)
+                self.bots.append(SBots(w, cfg.bot, self.n_robots))
+                self.links.append(Links(self.n_robots, cfg.bandwidth))
+                self.worlds.append(w)
+            self.io = WorldBatch(self.worlds)
         xy = np.stack([s[0] for s in starts])
         ang = np.stack([s[1] for s in starts])
         objects = self._object_starts()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import gc
 from collections.abc import Sequence
 
 import numpy as np
@@ -21,7 +20,7 @@ from swarmenv.envs.construction.layout import Layout, sample_layout
 from swarmenv.envs.construction.schema import side_of, side_table
 from swarmenv.morphologies import Morphology, get
 from swarmenv.sensing.sensors import Scene, SensorBank
-from swarmenv.sim.batch import WorldBatch, check_threads
+from swarmenv.sim.batch import WorldBatch, building, check_threads
 from swarmenv.sim.drive import wheel_velocities
 from swarmenv.sim.seeding import reset_seeds
 from swarmenv.sim.world import World
@@ -79,19 +78,10 @@ class ConstructionCore:
             self.seeds, self._rng = reset_seeds(seed, self.n_worlds, self._rng)
             layouts = [sample_layout(cfg, np.random.default_rng(s)) for s in self.seeds]
         controls = pymunk.Space()  # shared by the worlds: one bulk call drives every robot
-        # pymunk objects sit in reference cycles (their C handles), so old worlds are freed by
-        # the cyclic GC: collect them now, while little else is alive, then keep GC passes
-        # out of the building of ~100 objects a world, which they would slow down threefold.
-        gc_was_on = gc.isenabled()
-        if self.io is not None:
-            self.io = self.joints = None
-            gc.collect()
-        gc.disable()
-        try:
+        dropped = 0 if self.io is None else self.n_worlds
+        self.io = self.joints = None
+        with building(dropped):
             self.io = WorldBatch([self._build(lay, controls) for lay in layouts], self.threads)
-        finally:
-            if gc_was_on:
-                gc.enable()
         stack = lambda name: np.stack([getattr(lay, name) for lay in layouts])  # noqa: E731
         self.io.place(stack("robot_xy"), stack("robot_angle"), stack("block_xy"),
                       stack("block_angle"))

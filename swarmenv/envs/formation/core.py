@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import gc
 from collections.abc import Sequence
 
 import numpy as np
@@ -11,7 +10,7 @@ import pymunk
 from swarmenv.envs.formation.config import FormationConfig
 from swarmenv.envs.formation.shapes import CHAINS, LATTICE_ANGLE, angle_error, chain_match, nn_error, pairwise
 from swarmenv.sensing.range_bearing import range_bearing
-from swarmenv.sim.batch import WorldBatch
+from swarmenv.sim.batch import WorldBatch, building
 from swarmenv.sim.seeding import reset_seeds
 from swarmenv.sim.world import RobotSpec, World
 
@@ -60,18 +59,19 @@ class FormationCore:
         self.rngs = [np.random.default_rng(s) for s in self.seeds]
         centre = cfg.arena_side / 2
         starts = np.stack([self._start(rng) for rng in self.rngs]) + centre
+        dropped = 0 if self.io is None else self.n_worlds
         self.io = None
-        gc.collect()
         controls = pymunk.Space()
         worlds = []
-        for _ in range(self.n_worlds):
-            w = World(cfg.arena_side, cfg.arena_side, control_space=controls, walls=cfg.walls)
-            for x, y, r in cfg.obstacles:
-                w.add_obstacle((centre + x, centre + y), r)
-            for _ in range(self.n_robots):
-                w.add_robot(self.spec)
-            worlds.append(w)
-        self.io = WorldBatch(worlds)
+        with building(dropped):
+            for _ in range(self.n_worlds):
+                w = World(cfg.arena_side, cfg.arena_side, control_space=controls, walls=cfg.walls)
+                for x, y, r in cfg.obstacles:
+                    w.add_obstacle((centre + x, centre + y), r)
+                for _ in range(self.n_robots):
+                    w.add_robot(self.spec)
+                worlds.append(w)
+            self.io = WorldBatch(worlds)
         zeros = np.zeros((self.n_worlds, self.n_robots))
         self.io.place(starts, zeros, np.zeros((self.n_worlds, 0, 2)), np.zeros((self.n_worlds, 0)))
         self.active = np.ones((self.n_worlds, self.n_robots), dtype=bool)
