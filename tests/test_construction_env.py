@@ -240,7 +240,7 @@ def test_resets_free_the_old_worlds(env_id: str, n_worlds: int):
 
     def bodies() -> int:
         gc.collect()
-        return sum(isinstance(o, pymunk.Body) for o in gc.get_objects())
+        return sum(issubclass(type(o), pymunk.Body) for o in gc.get_objects())  # no __class__ lookups
 
     env = swarmenv.batched_env(env_id, n_worlds=n_worlds)
     env.reset(seed=0)
