@@ -392,10 +392,9 @@ def _go(o, g, walk: bool, light: float, band: bool, f, n, act, k) -> bool:
         if (_is_shiny(g[BACK]) or beyond) and not _any_drop(g):
             # on it, or met from beyond: off it, or back across it, away from the light; robots
             # in the way: along it, to the left or the right
-            v = k[K_CRUISE]
-            if (_glide_clear(o, act, away, v, k) or _glide_clear(o, act, _wrap(away + math.pi / 2), v, k)
-                    or _glide_clear(o, act, _wrap(away - math.pi / 2), v, k)):
-                return True
+            for way in (away, _wrap(away + math.pi / 2), _wrap(away - math.pi / 2)):
+                if _glide_clear(o, act, way, k[K_CRUISE], k):
+                    return True
         if not f[S.W_TURN]:  # turn toward the freer side, and keep turning that way until off it
             crowd = (o[11] + o[12] + o[13]) - (o[7] + o[8] + o[9])  # right − left
             if crowd:

@@ -370,11 +370,9 @@ class OnTerrain:
                 # away from the light (not over the bridged hole behind it, though); robots in
                 # the way: along it, to the left or the right (a huddle on the band would
                 # otherwise turn on the spot for good)
-                v = self.bot.cruise_speed
-                if (self._glide_clear(o, action, away, v)
-                        or self._glide_clear(o, action, _wrap(away + math.pi / 2), v)
-                        or self._glide_clear(o, action, _wrap(away - math.pi / 2), v)):
-                    return None
+                for way in (away, _wrap(away + math.pi / 2), _wrap(away - math.pi / 2)):
+                    if self._glide_clear(o, action, way, self.bot.cruise_speed):
+                        return None
             if not w.turn:  # turn toward the freer side, and keep turning that way until off it
                 prox = o[6:14]
                 crowd = (prox[5] + prox[6] + prox[7]) - (prox[1] + prox[2] + prox[3])  # right − left
