@@ -173,7 +173,8 @@ def test_the_camera_sees_lit_sectors_of_others_within_half_a_metre():
 
 
 def _camera_reference(pos, angle, leds, radius, view, k):
-    """The camera, slowly: one robot and one sector at a time."""
+    """The camera, slowly: every robot against every sector, one at a time, in the camera's
+    arithmetic (so the same bits, exact ties in range included)."""
     b, n = pos.shape[:2]
     out = np.zeros((b, n, k, 4))
     for w in range(b):
@@ -181,47 +182,46 @@ def _camera_reference(pos, angle, leds, radius, view, k):
             seen = []
             for j in range(n):
                 for s in range(8):
-                    a = angle[w, j] + s * math.pi / 4
-                    p = pos[w, j] + radius * np.array([math.cos(a), math.sin(a)])
-                    d = math.dist(p, pos[w, i])
+                    a = angle[w, j] + s * (math.pi / 4)
+                    rx = pos[w, j, 0] + radius * math.cos(a) - pos[w, i, 0]
+                    ry = pos[w, j, 1] + radius * math.sin(a) - pos[w, i, 1]
+                    d = math.sqrt(rx * rx + ry * ry)
                     if j != i and leds[w, j, s] > 0 and d <= view:
-                        seen.append((d, j * 8 + s, p - pos[w, i], leds[w, j, s]))
-            for e, (d, _, rel, c) in enumerate(sorted(seen, key=lambda x: x[:2])[:k]):
-                bearing = (math.atan2(rel[1], rel[0]) - angle[w, i] + math.pi) % (2 * math.pi) - math.pi
+                        seen.append((d, j * 8 + s, rx, ry, leds[w, j, s]))
+            for e, (d, _, rx, ry, c) in enumerate(sorted(seen, key=lambda x: x[:2])[:k]):
+                bearing = (math.atan2(ry, rx) - angle[w, i] + math.pi) % (2 * math.pi) - math.pi
                 out[w, i, e] = (1.0, d, bearing, c)
     return out
 
 
-@pytest.mark.parametrize("layout", ["random", "lattice"])
-def test_the_camera_near_robots_only_reads_what_comparing_every_pair_reads(layout: str,
-                                                                            monkeypatch):
-    """Above DENSE_UP_TO robots the camera searches a k-d tree for the robots in reach: the
-    same readings bit for bit (ties in range included), and both match a slow reference."""
-    from swarmenv.sensing import camera as cam
+@pytest.mark.parametrize("layout", ["random", "lattice", "sparse"])
+def test_the_camera_reads_what_comparing_every_robot_with_every_sector_reads(layout: str):
+    """The camera's grid finds every lit sector in view, and keeps the closest in order: the
+    same readings bit for bit as the slow reference (ties in range included), crowded (k
+    binds), on a lattice (many equal ranges) and spread far apart (the grid coarsens)."""
+    from swarmenv.sensing.camera import camera
 
     rng = np.random.default_rng(4)
     n = 90
-    if layout == "lattice":  # many equal ranges
+    if layout == "lattice":
         xy = np.stack(np.meshgrid(np.arange(10), np.arange(9)), -1).reshape(-1, 2) * 0.12
         pos, angle = np.stack([xy, xy + 0.3]).astype(float), np.zeros((2, n))
     else:
-        pos, angle = rng.uniform(0, 1.5, (2, n, 2)), rng.uniform(-math.pi, math.pi, (2, n))
+        spread = 1.5 if layout == "random" else 400.0
+        pos, angle = rng.uniform(0, spread, (2, n, 2)), rng.uniform(-math.pi, math.pi, (2, n))
+        if layout == "sparse":
+            pos[:, :30] = rng.uniform(0, 0.8, (2, 30, 2))  # a crowd far from the rest
     leds = (rng.integers(0, 4, (2, n, 8)) * (rng.random((2, n, 8)) < 0.7)).astype(np.int8)
     r = SBotSpec().radius
-    assert n > cam.DENSE_UP_TO
-    tree = cam.camera(pos, angle, leds, r, 0.5, 16)
-    noisy_tree = cam.camera(pos[:1], angle[:1], leds[:1], r, 0.5, 16, 0.05, np.random.default_rng(1))
-    monkeypatch.setattr(cam, "DENSE_UP_TO", 10**9)
-    dense = cam.camera(pos, angle, leds, r, 0.5, 16)
-    noisy = cam.camera(pos[:1], angle[:1], leds[:1], r, 0.5, 16, 0.05, np.random.default_rng(1))
-    np.testing.assert_array_equal(tree, dense)
-    np.testing.assert_array_equal(noisy_tree, noisy)
-    assert (tree[..., 0].sum(-1) == 16).mean() > 0.3  # crowded enough for k to bind
-    if layout == "lattice":  # the reference's own rounding orders exact ties its way
-        return
-    ref = _camera_reference(pos[:, :25], angle[:, :25], leds[:, :25], r, 0.5, 16)
-    np.testing.assert_allclose(cam.camera(pos[:, :25], angle[:, :25], leds[:, :25], r, 0.5, 16),
-                               ref, atol=1e-12)
+    view = camera(pos, angle, leds, r, 0.5, 16)
+    np.testing.assert_array_equal(view, _camera_reference(pos, angle, leds, r, 0.5, 16))
+    if layout != "sparse":
+        assert (view[..., 0].sum(-1) == 16).mean() > 0.3  # crowded enough for k to bind
+    noisy = camera(pos[:1], angle[:1], leds[:1], r, 0.5, 16, 0.05, np.random.default_rng(1))
+    z = np.random.default_rng(1).standard_normal((2, 1, n, 16))
+    seen = view[:1, ..., 0] > 0
+    np.testing.assert_array_equal(noisy[..., 1], np.where(seen, view[:1, ..., 1] * (1.0 + 0.05 * z[0]), 0))
+    np.testing.assert_array_equal(noisy[..., 2], np.where(seen, view[:1, ..., 2] + 0.05 * z[1], 0))
 
 
 def test_messages_take_five_bits_a_symbol_at_the_bandwidth_and_die_with_the_link():

@@ -328,3 +328,30 @@ def test_touching_absent_and_overlap():
     gap, side = contacts([(5.0, 5.0, 0.3)], [(5.0, 5.0, 0.0, 0), (5.1, 5.0, 0.4, 2)])
     assert gap[0, 0] == np.inf and side[0, 0] == SIDE_NONE
     assert gap[0, 1] == 0.0 and side[0, 1] != SIDE_NONE
+
+
+def test_the_compiled_wrap_is_pythons_modulo_bit_for_bit():
+    """``angles.wrap`` skips ``fmod`` within a turn of the range: the same bits as
+    ``(a + π) % (2π) − π`` everywhere, at the range's ends, far off and for non-finite angles."""
+    import numba
+
+    from swarmenv.sensing.angles import wrap
+
+    @numba.njit
+    def wrap_all(a):
+        out = np.empty_like(a)
+        for i in range(a.size):
+            out[i] = wrap(a[i])
+        return out
+
+    rng = np.random.default_rng(0)
+    ends = [k * math.pi for k in (-3, -2, -1, 0, 1, 2, 3)]
+    edge = [np.nextafter(e, d) for e in ends for d in (-np.inf, np.inf)]
+    a = np.concatenate([rng.uniform(-10, 10, 20000), rng.uniform(-1e6, 1e6, 2000), ends, edge,
+                        [-0.0, 1e-300, -1e-300, np.inf, -np.inf, np.nan]])
+    got = wrap_all(a)
+    want = np.array([(x + math.pi) % (2 * math.pi) - math.pi for x in a.tolist()])
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(np.signbit(got), np.signbit(want))
+    finite = np.isfinite(a)
+    assert (np.abs(got[finite]) <= math.pi).all()  # π itself where a + 2π rounds to a turn

@@ -9,7 +9,7 @@ import pytest
 
 import swarmenv
 from swarmenv.swarmorph import load_script
-from swarmenv.swarmorph.fast import OP_OTHER, OP_PHOTOTAXIS, OP_RANDOM_WALK
+from swarmenv.swarmorph.fast import OP_OTHER, OP_PHOTOTAXIS, OP_RANDOM_WALK, OP_SENT
 from swarmenv.swarmorph.interpreter import ScriptController
 from swarmenv.swarmorph.program import Program
 from swarmenv.swarmorph.state import OP, RobotStore, RobotView
@@ -48,8 +48,8 @@ def test_the_compiled_walks_emit_the_python_interpreters_actions_bit_for_bit(are
     assert took[(OP_PHOTOTAXIS, True)] > 0.3 * robots * steps
     if arena == "basic":  # the run hands robots over both ways, in every kind of instruction
         assert took[(OP_PHOTOTAXIS, False)] > 0 and took[(OP_RANDOM_WALK, True)] > 0
-        assert took[(OP_RANDOM_WALK, False)] > 0 and took[(OP_OTHER, False)] > 0
-        assert not took[(OP_OTHER, True)]
+        assert took[(OP_RANDOM_WALK, False)] > 0 and took[(OP_SENT, False)] > 0
+        assert took[(OP_SENT, True)] > 0 and not took[(OP_OTHER, True)]
 
 
 def test_the_views_read_and_write_the_store():
@@ -86,9 +86,9 @@ def test_the_views_read_and_write_the_store():
 
 def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched():
     """Random free robots in every walk state, and robots in ``OpenConnSlot()``,
-    ``ReceiveRuleID()``, ``Connect()``, ``Retreat()`` or ``Retreat(3s)`` with random
-    connections, on random readings: each step the kernel takes gives Python's action and
-    state; the rest it leaves as they were."""
+    ``ReceiveRuleID()``, ``Connect()``, ``Retreat()``, ``Retreat(3s)``, ``SendRuleID()`` or
+    ``Notify()`` with random connections, on random readings: each step the kernel takes
+    gives Python's action and state; the rest it leaves as they were."""
     from swarmenv.sim.ground import LEFT_BAR, REFLECTIVE, RIGHT_BAR
     from swarmenv.swarmorph import parse
     from swarmenv.swarmorph import state as S
@@ -100,6 +100,9 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     kinds = ["Phototaxis();", "RandomWalk();", "Phototaxis();", "OpenConnSlot(back);", "ReceiveRuleID();",
              "Connect();", "Retreat();"]
     scripts = [parse(kinds[i % 6] if i % 13 else kinds[6] if i % 26 else "Retreat(3s);") for i in range(n)]
+    sends = np.nonzero((np.arange(n) % 6 == 4) & (np.arange(n) % 4 == 0))[0]  # a message on its way
+    for i in sends:  # in place of some ReceiveRuleID()
+        scripts[i] = parse("SendRuleID(2);" if i % 8 == 0 else "Notify();")
     waiting = np.arange(n) % 6 >= 3
     ctl = ScriptController(cfg, scripts, seed=3)
     ctl.reset(1)
@@ -168,6 +171,13 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     for i in w[rng.random(len(w)) < 0.2]:
         ctl.robots[0][i].inbox[:] = [5]
         st.inbox[0, i] = 1
+    sent = np.random.default_rng(13)  # its own draws: the others' set-up stays as it was
+    for i in sends:  # queued or not yet, its last bits still going or through
+        robot = ctl.robots[0][i]
+        robot.fresh = sent.random() < 0.2
+        robot.queue = [2] if sent.random() < 0.2 else []
+        robot._n[S.OP] = ctl._op(robot)
+        obs[0, i, grip + 4] = sent.choice([0, 1, 3])
     leg_over = rng.random(n) < 0.3  # a leg of the walk over, no turn left: the next is drawn
     st.floats[0, leg_over, S.LEG] = 0.0
     st.floats[0, leg_over, S.TURN] = 0.0
@@ -200,6 +210,7 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     assert 0.1 < handled[np.arange(n) % 6 == 5].mean() < 0.9  # Connect()
     assert 0.1 < handled[np.arange(n) % 13 == 0].mean() < 0.9  # Retreat()
     assert 0.1 < handled[timed].mean() < 0.9  # Retreat(3s)
+    assert 0.1 < handled[sends].mean() < 0.9  # SendRuleID(), Notify()
     assert 0.3 < handled[band].mean()  # the kernel glides them off (or along) the band
     drew = after["ints"][0, :, S.DRAWS] > before["ints"][0, :, S.DRAWS]
     assert drew[handled].sum() >= 5  # new legs, of random walks and of Connect()'s wandering

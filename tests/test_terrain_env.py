@@ -256,24 +256,29 @@ def test_ground_codes_light_bearing_and_object_reading():
     assert core.observe()[0, 4, 6:14].tolist() == [0] * 8 and not core.observe()[0, 3, 6:14].any()
 
 
-def test_the_object_sensor_over_near_pairs_reads_what_every_pair_reads(monkeypatch):
-    """With many robots and objects the object sensor measures the pairs a k-d tree finds
-    within reach: the same readings as measuring every pair."""
-    import swarmenv.envs.terrain.core as terrain_core
-
+@pytest.mark.parametrize("spread", [0.15, 3.0])
+def test_the_object_sensor_over_its_grid_reads_what_every_pair_reads(spread):
+    """With many robots and objects the object sensor measures only the objects in the grid
+    cells round each robot: the same readings as measuring every pair (robots near objects,
+    and robots outside the arena, whose cells are clamped to its edge)."""
     env = swarmenv.batched_env("terrain-scalable", robots=300, lifetime=10)
     env.reset(seed=0)
-    core = env.core
-    assert 300 * core.objects.shape[1] > terrain_core._ALL_PAIRS_UP_TO
+    core, cfg = env.core, env.config
     rng = np.random.default_rng(0)
     near = core.objects[0, rng.integers(0, core.objects.shape[1], 300)]
-    core.pos = (near + rng.normal(0.0, 0.15, (300, 2)))[None]
+    core.pos = (near + rng.normal(0.0, spread, (300, 2)))[None]
     core.angle = rng.uniform(-math.pi, math.pi, (1, 300))
-    tree = core.object_ahead()
-    monkeypatch.setattr(terrain_core, "_ALL_PAIRS_UP_TO", 10**9)
-    every = core.object_ahead()
-    assert 10 < tree.sum() < 290
-    np.testing.assert_array_equal(tree, every)
+    rel = core.objects[:, None, :, :] - core.pos[:, :, None, :]
+    gap = np.sqrt(rel[..., 0] ** 2 + rel[..., 1] ** 2) - SPEC.radius - cfg.terrain.object_diameter / 2
+    bearing = np.arctan2(rel[..., 1], rel[..., 0]) - core.angle[..., None]
+    bearing = (bearing + math.pi) % (2 * math.pi) - math.pi
+    every = ((gap <= cfg.object_range) & (np.abs(bearing) <= cfg.object_cone)).any(-1)
+    grid = core.object_ahead()
+    if spread < 1:
+        assert 10 < grid.sum() < 290
+    else:
+        assert (core.pos[0, :, 1] < 0).any() and grid.sum() > 0
+    np.testing.assert_array_equal(grid, every)
 
 
 def test_start_zone_config_and_layouts():

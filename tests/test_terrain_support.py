@@ -59,6 +59,9 @@ def test_entity_labels_are_the_connected_components_of_the_grip_graph():
                     if alive[w, i] and alive[w, j]:
                         assert (labels[w, i] == labels[w, j]) == (root(i) == root(j))
             assert (labels[w][~alive[w]] == -1).all()
+            for i in np.flatnonzero(alive[w]):  # the label: the entity's smallest flat index
+                mates = [j for j in range(r) if alive[w, j] and root(j) == root(i)]
+                assert labels[w, i] == w * r + min(mates)
     assert len(np.unique(entity_labels(np.full((2, 3), -1), np.ones((2, 3), bool)))) == 6
 
 

@@ -7,7 +7,7 @@ import math
 import numba
 import numpy as np
 
-from swarmenv.sensing.pairs import distance
+from swarmenv.sensing.angles import wrap
 
 __all__ = ["camera", "sector_points"]
 
@@ -19,12 +19,6 @@ def sector_points(pos: np.ndarray, angle: np.ndarray, radius: float) -> np.ndarr
     return pos[..., None, :] + radius * np.stack([np.cos(at), np.sin(at)], -1)
 
 
-DENSE_UP_TO = 32
-"""Robots a world up to which the camera compares every robot with every LED sector at once;
-above it a grid of cells as wide as the reach finds the robots near enough to matter (the same
-readings, bit for bit)."""
-
-
 def camera(pos: np.ndarray, angle: np.ndarray, leds: np.ndarray, radius: float, view: float = 0.5,
            k: int = 16, noise: float = 0.0, rng: np.random.Generator | None = None) -> np.ndarray:
     """What every robot sees ``[B, R, k, 4]``: for the ``k`` closest lit LED sectors of other
@@ -34,70 +28,46 @@ def camera(pos: np.ndarray, angle: np.ndarray, leds: np.ndarray, radius: float, 
 
     ``leds[B, R, 8]`` holds colour codes (0 off). Sectors are seen through other robots
     (no occlusion). ``noise`` is the std of range (as a fraction) and bearing (radians).
+    One compiled pass: a grid of cells as wide as the reach finds the robots near enough to
+    matter, so the work grows with the robots and their neighbours, not their square.
     """
+    if noise > 0 and rng is None:
+        raise ValueError("camera noise needs a seeded rng")
     b, n = pos.shape[:2]
     k_eff = min(k, n * 8)
-    pts = sector_points(pos, angle, radius).reshape(b, n * 8, 2)
-    colour = leds.reshape(b, n * 8)
-    if n <= DENSE_UP_TO:
-        d, r, col = _all_pairs(pos, pts, colour, view, k_eff)
-    else:
-        d, r, col = _near_pairs(pos, pts, colour, view, radius, k_eff)
-    present = np.isfinite(d)
-    bearing = np.arctan2(r[..., 1], r[..., 0]) - angle[..., None]
-    bearing = np.mod(bearing + np.pi, 2 * np.pi) - np.pi
-    if noise > 0:
-        if rng is None:
-            raise ValueError("camera noise needs a seeded rng")
-        d = d * (1.0 + noise * rng.standard_normal(d.shape))
-        bearing = bearing + noise * rng.standard_normal(bearing.shape)
     out = np.zeros((b, n, k, 4))
-    out[..., :k_eff, 0] = present
-    out[..., :k_eff, 1] = np.where(present, d, 0.0)
-    out[..., :k_eff, 2] = np.where(present, bearing, 0.0)
-    out[..., :k_eff, 3] = np.where(present, col, 0)
+    _kernel(np.ascontiguousarray(pos, dtype=np.float64), np.ascontiguousarray(angle, dtype=np.float64),
+            np.ascontiguousarray(leds.reshape(b, n * 8), dtype=np.int64), float(radius), float(view),
+            float(view) + float(radius), k_eff, out)
+    if noise > 0:
+        seen = out[..., :k_eff, 0] > 0
+        scale = 1.0 + noise * rng.standard_normal((b, n, k_eff))
+        turn = noise * rng.standard_normal((b, n, k_eff))
+        out[..., :k_eff, 1] = np.where(seen, out[..., :k_eff, 1] * scale, 0.0)
+        out[..., :k_eff, 2] = np.where(seen, out[..., :k_eff, 2] + turn, 0.0)
     return out
 
 
-def _all_pairs(pos, pts, colour, view: float, k_eff: int):
-    """Range ``[B, R, k]`` (inf where absent), offset ``[B, R, k, 2]`` and colour of the
-    closest sectors, every robot against every sector."""
-    n = pos.shape[1]
-    rel = pts[:, None, :, :] - pos[:, :, None, :]  # [B, R, R·8, 2]
-    dist = distance(rel)
-    owner = np.repeat(np.arange(n), 8)
-    mine = owner[None, None, :] == np.arange(n)[None, :, None]
-    visible = (colour[:, None, :] > 0) & (dist <= view) & ~mine
-    dist = np.where(visible, dist, np.inf)
-    near = np.argsort(dist, axis=-1, kind="stable")[..., :k_eff]
-    d = np.take_along_axis(dist, near, -1)
-    r = np.take_along_axis(rel, near[..., None].repeat(2, -1), 2)
-    col = np.take_along_axis(np.broadcast_to(colour[:, None, :], dist.shape), near, -1)
-    return d, r, col
-
-
-def _near_pairs(pos, pts, colour, view: float, radius: float, k_eff: int):
-    """As :func:`_all_pairs`, over the robot pairs whose centres are within reach only: a
-    sector of robot j within ``view`` of robot i puts j's centre within ``view + radius``."""
-    b, n = pos.shape[:2]
-    d = np.full((b, n, k_eff), np.inf)
-    r = np.zeros((b, n, k_eff, 2))
-    col = np.zeros((b, n, k_eff), dtype=np.int64)
-    _near_kernel(np.ascontiguousarray(pos, dtype=np.float64), np.ascontiguousarray(pts),
-                 np.ascontiguousarray(colour, dtype=np.int64), view, view + radius, d, r, col)
-    return d, r, col.astype(colour.dtype)
-
-
 @numba.njit(cache=True, fastmath=False)
-def _near_kernel(pos, pts, colour, view, reach, d, r, col):
+def _kernel(pos, angle, colour, radius, view, reach, k, out):
     """Each robot's ``k`` closest lit sectors of the robots in the 3 × 3 grid cells (of side
-    at least ``reach``) round its own, kept sorted by range, then sector index: the order of the
-    stable sort over every pair, and ``distance``'s arithmetic."""
+    at least ``reach``: a sector within ``view`` of robot i puts its robot's centre within
+    ``view + radius``) round its own, kept sorted by range, then sector index (the order of a
+    stable sort over every pair), written into ``out`` with their bearings."""
     n_worlds, n = pos.shape[:2]
-    k = d.shape[2]
+    pts = np.empty((n * 8, 2))
     cell_x = np.empty(n, dtype=np.int64)
     cell_y = np.empty(n, dtype=np.int64)
+    members = np.empty(n, dtype=np.int64)
+    best_d = np.empty(k)
+    best_idx = np.empty(k, dtype=np.int64)
+    reach_sq = (reach * (1 + 1e-9) + 1e-12) ** 2  # a hair more: rounding never drops one in reach
     for w in range(n_worlds):
+        for j in range(n):  # sector s of robot j is centred on bearing 45°·s
+            for s in range(8):
+                at = angle[w, j] + s * (np.pi / 4)
+                pts[j * 8 + s, 0] = pos[w, j, 0] + radius * math.cos(at)
+                pts[j * 8 + s, 1] = pos[w, j, 1] + radius * math.sin(at)
         x0, y0 = pos[w, 0, 0], pos[w, 0, 1]
         for i in range(n):
             x0, y0 = min(x0, pos[w, i, 0]), min(y0, pos[w, i, 1])
@@ -118,7 +88,6 @@ def _near_kernel(pos, pts, colour, view, reach, d, r, col):
         for c in range(nx * ny):
             start[c + 1] += start[c]
         fill = start[:-1].copy()
-        members = np.empty(n, dtype=np.int64)
         for i in range(n):
             c = cell_y[i] * nx + cell_x[i]
             members[fill[c]] = i
@@ -126,21 +95,20 @@ def _near_kernel(pos, pts, colour, view, reach, d, r, col):
         for i in range(n):
             px, py = pos[w, i, 0], pos[w, i, 1]
             kept = 0
-            best_d = d[w, i]
-            best_idx = np.empty(k, dtype=np.int64)
             for cy in range(max(cell_y[i] - 1, 0), min(cell_y[i] + 2, ny)):
                 for cx in range(max(cell_x[i] - 1, 0), min(cell_x[i] + 2, nx)):
                     c = cy * nx + cx
                     for m in range(start[c], start[c + 1]):
                         j = members[m]
-                        if j == i:
-                            continue
+                        dx, dy = pos[w, j, 0] - px, pos[w, j, 1] - py
+                        if j == i or dx * dx + dy * dy > reach_sq:
+                            continue  # none of its sectors within view
                         for s in range(8):
                             idx = j * 8 + s
                             if colour[w, idx] <= 0:
                                 continue
-                            rx = pts[w, idx, 0] - px
-                            ry = pts[w, idx, 1] - py
+                            rx = pts[idx, 0] - px
+                            ry = pts[idx, 1] - py
                             dist = np.sqrt(rx * rx + ry * ry)
                             if not dist <= view:
                                 continue
@@ -159,6 +127,8 @@ def _near_kernel(pos, pts, colour, view, reach, d, r, col):
                             kept = min(kept + 1, k)
             for e in range(kept):
                 idx = best_idx[e]
-                r[w, i, e, 0] = pts[w, idx, 0] - px
-                r[w, i, e, 1] = pts[w, idx, 1] - py
-                col[w, i, e] = colour[w, idx]
+                bearing = math.atan2(pts[idx, 1] - py, pts[idx, 0] - px) - angle[w, i]
+                out[w, i, e, 0] = 1.0
+                out[w, i, e, 1] = best_d[e]
+                out[w, i, e, 2] = wrap(bearing)
+                out[w, i, e, 3] = colour[w, idx]

@@ -128,6 +128,19 @@ def _paint_all(x, y, out, codes, rects, x0, y0, side, nx, ny, start, members, pi
 
 
 @numba.njit(cache=True, fastmath=False)
+def _sense_all(x, y, angle, reach, bearings, out, codes, rects, x0, y0, side, nx, ny, start, members,
+               pipe_a, pipe_b, pipe_radius, px0, py0, pside, pnx, pny, pstart, pmembers) -> None:
+    """``out[j, s]``: the code under the point ``reach`` from robot j's centre at ``bearings[s]``
+    from its heading (``GroundMap.sensors``)."""
+    for j in range(x.shape[0]):
+        for s in range(bearings.shape[0]):
+            at = angle[j] + bearings[s]
+            out[j, s] = code_at(x[j] + reach * math.cos(at), y[j] + reach * math.sin(at), codes, rects,
+                                x0, y0, side, nx, ny, start, members, pipe_a, pipe_b, pipe_radius,
+                                px0, py0, pside, pnx, pny, pstart, pmembers)
+
+
+@numba.njit(cache=True, fastmath=False)
 def _within(x, y, reach, out, rects, x0, y0, side, nx, ny, start, members) -> None:
     """``out[j]``: whether point ``j`` lies nearer than ``reach`` to one of the rectangles,
     ``hole_distance``'s arithmetic, the grid's rectangles being grown by at least ``reach``."""
@@ -289,10 +302,15 @@ class GroundMap:
         """The four ground sensors of robots at ``pos[..., 2]`` heading ``angle[...]``:
         codes ``int8[..., 4]`` under the points ``reach`` metres from each centre to the
         front, back, left and right (``SENSOR_BEARINGS``)."""
-        at = np.asarray(angle, dtype=np.float64)[..., None] + np.array(SENSOR_BEARINGS)
-        pts = np.asarray(pos, dtype=np.float64)[..., None, :] + \
-            reach * np.stack([np.cos(at), np.sin(at)], -1)
-        return self.ground_at(pts)
+        p = np.asarray(pos, dtype=np.float64)
+        a = np.asarray(angle, dtype=np.float64)
+        if p.shape != (*a.shape, 2):
+            raise ValueError(f"pos must be [..., 2] and angle [...], got {p.shape} and {a.shape}")
+        out = np.empty((a.size, len(SENSOR_BEARINGS)), dtype=np.int8)
+        _sense_all(np.ascontiguousarray(p[..., 0]).reshape(-1), np.ascontiguousarray(p[..., 1]).reshape(-1),
+                   np.ascontiguousarray(a).reshape(-1), float(reach), np.array(SENSOR_BEARINGS), out,
+                   *self.grid_args())
+        return out.reshape(*a.shape, len(SENSOR_BEARINGS))
 
     def hole_edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The holes' sides as segments: starts ``[4H, 2]``, ends ``[4H, 2]`` and outward

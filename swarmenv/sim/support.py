@@ -55,23 +55,39 @@ def entity_labels(gripping: np.ndarray, alive: np.ndarray) -> np.ndarray:
     """Entities as labels ``[B, R]``: robots gripped together, directly or through others,
     share a label (unique over all worlds: the smallest flat index among them); robots
     not ``alive`` get −1. ``gripping[b, i]`` is the robot that robot ``i`` grips, −1 for none."""
+    gripping = np.ascontiguousarray(gripping, dtype=np.int64)
+    alive = np.ascontiguousarray(np.broadcast_to(alive, gripping.shape), dtype=np.bool_)
+    out = np.empty(gripping.shape, dtype=np.int64)
+    _components(gripping, alive, out)
+    return out
+
+
+@numba.njit(cache=True)
+def _root(parent, x: int) -> int:
+    while parent[x] != x:
+        parent[x] = parent[parent[x]]  # path halving
+        x = parent[x]
+    return x
+
+
+@numba.njit(cache=True)
+def _components(gripping, alive, out) -> None:
+    """Union-find over the grips between live robots; a set's root is always its smallest
+    index, since of two roots the smaller becomes the parent."""
     b, r = gripping.shape
-    flat = (gripping + np.arange(b)[:, None] * r).ravel()
-    src = np.flatnonzero((gripping.ravel() >= 0) & alive.ravel())
-    dst = flat[src]
-    keep = alive.ravel()[dst]
-    src, dst = src[keep], dst[keep]
-    labels = np.arange(b * r)
-    while True:  # propagate the smallest label along the grips both ways, until settled
-        new = labels.copy()
-        np.minimum.at(new, src, labels[dst])
-        np.minimum.at(new, dst, labels[src])
-        new = new[new]  # pointer jumping: a long line settles in few rounds
-        if np.array_equal(new, labels):
-            break
-        labels = new
-    labels[~alive.ravel()] = -1
-    return labels.reshape(b, r)
+    parent = np.arange(b * r)
+    for w in range(b):
+        for i in range(r):
+            j = gripping[w, i]
+            if j >= 0 and alive[w, i] and alive[w, j]:
+                x, y = _root(parent, w * r + i), _root(parent, w * r + j)
+                if x < y:
+                    parent[y] = x
+                elif y < x:
+                    parent[x] = y
+    for w in range(b):
+        for i in range(r):
+            out[w, i] = _root(parent, w * r + i) if alive[w, i] else -1
 
 
 @numba.njit(cache=True, fastmath=False, inline="always")

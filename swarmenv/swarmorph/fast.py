@@ -20,15 +20,18 @@ import math
 import numba
 import numpy as np
 
+from swarmenv.sensing.angles import wrap
 from swarmenv.sim.ground import FLOOR, HOLE, LEFT_BAR, PIPE, REFLECTIVE, RIGHT_BAR
 from swarmenv.swarmorph import state as S
 
 __all__ = ["OP_CONNECT", "OP_OPEN_SLOT", "OP_OTHER", "OP_PHOTOTAXIS", "OP_RANDOM_WALK", "OP_RECEIVE_RULE",
-           "OP_RETREAT", "OP_RETREAT_TIMED", "kernel_steps", "params", "uniform"]
+           "OP_RETREAT", "OP_RETREAT_TIMED", "OP_SENT", "kernel_steps", "params", "uniform"]
 
 (OP_OTHER, OP_PHOTOTAXIS, OP_RANDOM_WALK, OP_OPEN_SLOT, OP_RECEIVE_RULE, OP_CONNECT, OP_RETREAT,
- OP_RETREAT_TIMED) = range(8)
-"""What the instruction at a robot's program counter is, for the kernel."""
+ OP_RETREAT_TIMED, OP_SENT) = range(9)
+"""What the instruction at a robot's program counter is, for the kernel (``OP_SENT``: a
+``SendRuleID``, ``SendScript`` or ``Notify`` past its first step, every symbol handed to the
+link, waiting for the last bits to go through)."""
 
 RED, GREEN, BLUE = 1, 2, 3
 FRONT, BACK, LEFT, RIGHT = range(4)
@@ -90,7 +93,7 @@ def uniform(ints, lo: float, hi: float) -> float:
 
 @numba.njit(cache=True, inline="always")
 def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
+    return wrap(a)
 
 
 @numba.njit(cache=True, inline="always")
@@ -207,27 +210,30 @@ def _turn_to(act, error: float, k) -> bool:
 
 
 @numba.njit(cache=True)
-def _red_ahead(cam, lx, f, k) -> bool:
+def _red_ahead(cam, f, k) -> bool:
     if f[S.W_CALM] > 0:
         return False
     for j in range(cam.shape[0]):
-        if cam[j, 0] > 0 and cam[j, 3] == RED and cam[j, 1] <= k[K_YIELD_RANGE] and lx[j] > 0:
+        if (cam[j, 0] > 0 and cam[j, 3] == RED and cam[j, 1] <= k[K_YIELD_RANGE]
+                and _point(cam, j)[0] > 0):
             return True
     return False
 
 
 @numba.njit(cache=True)
-def _must_yield(cam, lx, lb, f, k) -> bool:
+def _must_yield(cam, f, k) -> bool:
     for j in range(cam.shape[0]):
-        if (cam[j, 0] > 0 and cam[j, 3] == BLUE and cam[j, 1] <= k[K_BESIDE]
-                and lb[j] <= -math.pi / 4 and lb[j] >= -3 * math.pi / 4):
-            return True
-    return _red_ahead(cam, lx, f, k)
+        if cam[j, 0] > 0 and cam[j, 3] == BLUE and cam[j, 1] <= k[K_BESIDE]:
+            x, y = _point(cam, j)
+            bearing = math.atan2(y, x)
+            if -3 * math.pi / 4 <= bearing <= -math.pi / 4:
+                return True
+    return _red_ahead(cam, f, k)
 
 
 @numba.njit(cache=True)
-def _paused(cam, lx, f, k) -> bool:
-    if not _red_ahead(cam, lx, f, k):
+def _paused(cam, f, k) -> bool:
+    if not _red_ahead(cam, f, k):
         f[S.W_PAUSED] = 0.0
         return False
     f[S.W_PAUSED] += k[K_DT]
@@ -238,22 +244,22 @@ def _paused(cam, lx, f, k) -> bool:
 
 
 @numba.njit(cache=True)
-def _task(flag: int, cam, lx, lb, f, n, k) -> bool:
+def _task(flag: int, cam, f, n, k) -> bool:
     """True (handled) when it must wait at the task first; False: it ends (Python's part)."""
-    if _must_yield(cam, lx, lb, f, k):
+    if _must_yield(cam, f, k):
         n[S.W_MODE], n[S.W_FLAG], f[S.W_WAITED] = WAIT, flag, 0.0
         return True
     return False
 
 
 @numba.njit(cache=True)
-def _edge(o, g, light: float, cam, lx, lb, f, n, act, k) -> bool:
+def _edge(o, g, light: float, cam, f, n, act, k) -> bool:
     """``OnTerrain._edge``; False where it ends the behaviour."""
     side = f[S.W_SIDE]
     target = -side * math.pi / 2
     hole_side = RIGHT if side > 0 else LEFT
     phase = n[S.W_PHASE]
-    if (phase == P_TURN or phase == P_SEEK or phase == P_MEASURE) and _paused(cam, lx, f, k):
+    if (phase == P_TURN or phase == P_SEEK or phase == P_MEASURE) and _paused(cam, f, k):
         return True
     if phase == P_TURN:
         if _turn_to(act, _wrap(light - target), k):
@@ -305,7 +311,7 @@ def _edge(o, g, light: float, cam, lx, lb, f, n, act, k) -> bool:
             code = n[S.W_CODE]
             if not _is_bar(code):
                 return False
-            return _task(CUE_FLAG[0] if code == LEFT_BAR else CUE_FLAG[1], cam, lx, lb, f, n, k)
+            return _task(CUE_FLAG[0] if code == LEFT_BAR else CUE_FLAG[1], cam, f, n, k)
         return True
     return False
 
@@ -326,7 +332,7 @@ def _give_way(o, light: float, f, n, act, k) -> bool:
 
 
 @numba.njit(cache=True)
-def _free(o, g, walk: bool, cam, lx, lb, f, n, leds, ground, act, k) -> bool:
+def _free(o, g, walk: bool, cam, f, n, leds, ground, act, k) -> bool:
     """``OnTerrain._free`` up to what only Python does; False where it hands over."""
     for s in range(8):
         leds[s] = BLUE
@@ -347,18 +353,18 @@ def _free(o, g, walk: bool, cam, lx, lb, f, n, leds, ground, act, k) -> bool:
         f[S.W_WAITED] += dt
         if f[S.W_WAITED] > k[K_YIELD_TIME]:
             return False
-        return _must_yield(cam, lx, lb, f, k)
+        return _must_yield(cam, f, k)
     if mode == HOLE_MODE:
         if _turn_to(act, light, k):
-            return _task(HOLE_FLAG, cam, lx, lb, f, n, k)
+            return _task(HOLE_FLAG, cam, f, n, k)
         return True
     if mode == OBJECT:
         return False
     if mode == GIVEWAY:
         return _give_way(o, light, f, n, act, k)
     if mode == EDGE:
-        return _edge(o, g, light, cam, lx, lb, f, n, act, k)
-    if _paused(cam, lx, f, k):
+        return _edge(o, g, light, cam, f, n, act, k)
+    if _paused(cam, f, k):
         return True
     return _go(o, g, walk, light, band, f, n, act, k)
 
@@ -449,13 +455,14 @@ def _wander(o, g, phototaxis: bool, f, n, act, k) -> bool:
 
 
 @numba.njit(cache=True)
-def _parent_colour(cam, lx, ly, k) -> int:
+def _parent_colour(cam, k) -> int:
     """``OnTerrain.parent_colour``: the colour of the lit LED nearest my gripper's tip, 0 if
     none is within ``parent_reach``."""
     best, colour = math.inf, 0
     for j in range(cam.shape[0]):
         if cam[j, 0] > 0:
-            dx, dy = lx[j] - k[K_TIP], ly[j]  # the tip at (K_TIP, 0)
+            x, y = _point(cam, j)
+            dx, dy = x - k[K_TIP], y  # the tip at (K_TIP, 0)
             d = math.sqrt(dx * dx + dy * dy)
             if d < best:
                 best, colour = d, int(cam[j, 3])
@@ -463,7 +470,7 @@ def _parent_colour(cam, lx, ly, k) -> int:
 
 
 @numba.njit(cache=True)
-def _entity(o, g, grip: int, box: int, cam, lx, ly, f, n, leds, ground, act, k) -> bool:
+def _entity(o, g, grip: int, box: int, cam, f, n, leds, ground, act, k) -> bool:
     """``OnTerrain._entity``: a robot in an entity (or one that came apart over a hole) drives
     toward the light as one with it; False where it ends, or a rule id is to be read."""
     n[S.W_MODE] = ENTITY
@@ -471,7 +478,7 @@ def _entity(o, g, grip: int, box: int, cam, lx, ly, f, n, leds, ground, act, k) 
     if n[S.NOTES] > 0 or (o[grip] > 0 and box > 0):
         return False  # told the task is done, or sent new instructions
     if not n[S.W_SET_OFF]:
-        if o[grip] > 0 and _parent_colour(cam, lx, ly, k) != BLUE:
+        if o[grip] > 0 and _parent_colour(cam, k) != BLUE:
             return True  # wait for the robot I grip to set off
         n[S.W_SET_OFF] = 1
     for s in range(8):
@@ -530,10 +537,12 @@ def _start(o, box: int, grip: int, n) -> bool:
 
 @numba.njit(cache=True)
 def _waits(o, op: int, box: int, grip: int, f, n, k) -> bool:
-    """A step of ``OpenConnSlot()`` or ``ReceiveRuleID()`` that only goes on waiting, from
-    past the step's start; False where it hands over."""
+    """A step of ``OpenConnSlot()``, ``ReceiveRuleID()`` or a sent message (``OP_SENT``) that
+    only goes on waiting, from past the step's start; False where it hands over."""
     if n[S.FRESH]:
-        return False  # the first step lights the slot and counts: Python's
+        return False  # the first step lights the slot and counts, or queues the message: Python's
+    if op == OP_SENT:
+        return o[grip + 4] > 0  # symbols still on their way: it goes on; none: it ends
     if op == OP_RECEIVE_RULE:
         if box > 0 or n[S.NOTES] > 0:
             return False  # a rule id, or a notification: the wait ends
@@ -653,7 +662,7 @@ def _connect(o, g, cam, grip: int, f, n, leds, act, k) -> bool:
 
 
 @numba.njit(cache=True)
-def _walk(o, g, cam, op: int, box: int, grip: int, lx, ly, lb, f, n, row_leds, row_ground, act,
+def _walk(o, g, cam, op: int, box: int, grip: int, f, n, row_leds, row_ground, act,
           k) -> bool:
     """A step of ``Phototaxis()`` (a free robot's, or an entity's) or ``RandomWalk()`` (a free
     robot's); False where it hands over."""
@@ -671,22 +680,21 @@ def _walk(o, g, cam, op: int, box: int, grip: int, lx, ly, lb, f, n, row_leds, r
         elif _is_drop(g[FRONT]):
             n[S.W_OVER_HOLE] = 1
     if not walk and (connected or (n[S.W_MODE] == ENTITY and n[S.W_OVER_HOLE])):
-        return _entity(o, g, grip, box, cam, lx, ly, f, n, row_leds, row_ground, act, k)
+        return _entity(o, g, grip, box, cam, f, n, row_leds, row_ground, act, k)
     if not walk and n[S.W_MODE] == ENTITY:
         n[S.W_MODE], n[S.W_SET_OFF] = GO, 0  # it came apart before any hole: on alone
-    return _free(o, g, walk, cam, lx, lb, f, n, row_leds, row_ground, act, k)
+    return _free(o, g, walk, cam, f, n, row_leds, row_ground, act, k)
 
 
 @numba.njit(cache=True)
-def kernel_steps(obs, floats, ints, leds, ground, inbox, lx, ly, lb, cam_at: int, k_seen: int,
+def kernel_steps(obs, floats, ints, leds, ground, inbox, cam_at: int, k_seen: int,
                grip: int, k, out, handled) -> None:
     """Run the step of every robot that :func:`_walk`, :func:`_connect`, :func:`_retreat` or
     :func:`_waits` handles: its state rows updated, its action in ``out[b, i]``,
     ``handled[b, i]`` True; all others untouched.
 
-    ``inbox[b, i]`` counts the symbols its Python inbox holds; ``lx``, ``ly``, ``lb`` are the
-    camera entries' x, y in the robot's frame and bearing (numpy's, as ``OnTerrain.leds``
-    computes them).
+    ``inbox[b, i]`` counts the symbols its Python inbox holds. A camera entry becomes a point
+    (:func:`_point`) only where a step reads it, as ``OnTerrain.leds`` computes it.
     """
     f = np.empty(floats.shape[2])
     n = np.empty(ints.shape[2], dtype=np.int64)
@@ -714,7 +722,7 @@ def kernel_steps(obs, floats, ints, leds, ground, inbox, lx, ly, lb, cam_at: int
             if not _start(o, inbox[b, i], grip, n):
                 continue
             if op == OP_PHOTOTAXIS or op == OP_RANDOM_WALK:
-                if not _walk(o, g, cam, op, inbox[b, i], grip, lx[b, i], ly[b, i], lb[b, i], f, n, row_leds,
+                if not _walk(o, g, cam, op, inbox[b, i], grip, f, n, row_leds,
                              row_ground, act, k):
                     continue
             elif op == OP_RETREAT or op == OP_RETREAT_TIMED:

@@ -88,6 +88,8 @@ _OPS = {"Phototaxis": fast.OP_PHOTOTAXIS, "RandomWalk": fast.OP_RANDOM_WALK,
         "OpenConnSlot": fast.OP_OPEN_SLOT, "ReceiveRuleID": fast.OP_RECEIVE_RULE,
         "Connect": fast.OP_CONNECT, "SearchForConnSlot": fast.OP_CONNECT}
 """Instructions the compiled steps know (``swarmenv.swarmorph.fast``)."""
+_SENDS = ("SendRuleID", "SendScript", "Notify")
+"""Instructions that send a message: the compiled steps wait out its last symbols."""
 
 
 class ScriptController:
@@ -188,13 +190,10 @@ class ScriptController:
 
     def _compiled_steps(self, obs: np.ndarray, out: np.ndarray) -> np.ndarray:
         """The steps :mod:`swarmenv.swarmorph.fast` takes; which robots ``[B, R]`` it stepped."""
-        cam = obs[..., self._cam].reshape(*obs.shape[:2], -1, 4)
-        x, y = cam[..., 1] * np.cos(cam[..., 2]), cam[..., 1] * np.sin(cam[..., 2])
         handled = np.zeros(obs.shape[:2], dtype=bool)
         s = self.store
-        fast.kernel_steps(obs, s.floats, s.ints, s.leds, s.ground, s.inbox, x, y, np.arctan2(y, x),
-                        self._cam.start, self.config.camera_seen, self._grip, self._kernel, out,
-                        handled)
+        fast.kernel_steps(obs, s.floats, s.ints, s.leds, s.ground, s.inbox, self._cam.start,
+                          self.config.camera_seen, self._grip, self._kernel, out, handled)
         return handled
 
     @staticmethod
@@ -204,6 +203,8 @@ class ScriptController:
         if robot.pc >= len(robot.code) or robot.code[robot.pc][0] != "do":
             return fast.OP_OTHER
         cmd = robot.code[robot.pc][1]
+        if cmd.name in _SENDS:
+            return fast.OP_OTHER if robot.fresh or robot.queue else fast.OP_SENT
         if cmd.name == "Retreat":
             if not cmd.args:
                 return fast.OP_RETREAT
@@ -315,7 +316,7 @@ class ScriptController:
                     return False  # the slot is gone: give up, unconnected
             self._approach(robot, o, rng, action)
             return None
-        if name in ("SendRuleID", "SendScript", "Notify"):
+        if name in _SENDS:
             if first:
                 if name == "SendRuleID":
                     robot.queue = [int(cmd.args[0])]

@@ -181,9 +181,9 @@ class OnTerrain:
     def leds(self, o: np.ndarray) -> np.ndarray:
         """Lit LEDs in view ``[m, 4]``: x, y (robot frame), range, colour."""
         cam = o[self.ctl._cam].reshape(-1, 4)
-        cam = cam[cam[:, 0] > 0]
-        return np.stack([cam[:, 1] * np.cos(cam[:, 2]), cam[:, 1] * np.sin(cam[:, 2]), cam[:, 1],
-                         cam[:, 3]], -1).reshape(-1, 4)
+        # math's cos and sin, as the compiled steps' (numpy's may round otherwise)
+        return np.array([[r * math.cos(b), r * math.sin(b), r, c] for seen, r, b, c in cam if seen > 0],
+                        dtype=np.float64).reshape(-1, 4)
 
     def parent_colour(self, o: np.ndarray) -> int:
         """The colour of the gripped robot's LED nearest my gripper tip (0 if none is near)."""
@@ -199,7 +199,7 @@ class OnTerrain:
         """A free robot's reason to wait at a task: a free robot close at its right, or a
         structure growing close ahead."""
         lit = self.leds(o)
-        bearing = np.arctan2(lit[:, 1], lit[:, 0])
+        bearing = np.array([math.atan2(y, x) for x, y in lit[:, :2]]).reshape(-1)
         right = (lit[:, 3] == BLUE) & (lit[:, 2] <= self.p.beside_range) & \
             (bearing <= -math.pi / 4) & (bearing >= -3 * math.pi / 4)
         return bool(right.any()) or self._red_ahead(lit, w)

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pymunk
 
 from swarmenv.envs.assembly.core import ACTION_SIZE, IDLE, AssemblyCore
 from swarmenv.envs.terrain.config import TerrainEnvConfig
-from swarmenv.sensing.pairs import distance, near_pairs
+from swarmenv.sensing.ahead import objects_ahead
 from swarmenv.sensing.proximity import cone_proximity
 from swarmenv.sim.batch import WorldBatch
 from swarmenv.sim.support import Falls
@@ -20,10 +18,6 @@ __all__ = ["TERRAIN_ACTION_SIZE", "TerrainCore"]
 
 TERRAIN_ACTION_SIZE = ACTION_SIZE + 1
 """The assembly action (13), then the tracks' bearing under the turret (1)."""
-
-
-_ALL_PAIRS_UP_TO = 2048
-"""Robot-object pairs a world up to which the object sensor measures every pair at once."""
 
 
 class TerrainCore(AssemblyCore):
@@ -143,27 +137,10 @@ class TerrainCore(AssemblyCore):
     def object_ahead(self) -> np.ndarray:
         """Whether an object is detected ahead ``[B, R]``: its rim within ``object_range`` of
         the robot's rim, the bearing of its centre within ``object_cone`` of the front."""
-        b, n = self.pos.shape[:2]
-        if n * self.objects.shape[1] <= _ALL_PAIRS_UP_TO:
-            return self._ahead(self.objects[:, None, :, :] - self.pos[:, :, None, :],
-                               self.angle[..., None]).any(-1)
-        # many robots and objects: only pairs within reach, by the same arithmetic
         cfg = self.config
-        reach = cfg.object_range + cfg.bot.radius + cfg.terrain.object_diameter / 2
-        out = np.zeros((b, n), dtype=bool)
-        for w in range(b):
-            robot, obj = near_pairs(self.pos[w], self.objects[w], reach)
-            hit = self._ahead(self.objects[w, obj] - self.pos[w, robot], self.angle[w, robot])
-            out[w, robot[hit]] = True
-        return out
-
-    def _ahead(self, rel: np.ndarray, angle: np.ndarray) -> np.ndarray:
-        """Whether objects at offsets ``rel[..., 2]`` from robots heading ``angle`` are detected."""
-        cfg = self.config
-        gap = distance(rel) - cfg.bot.radius - cfg.terrain.object_diameter / 2
-        bearing = np.arctan2(rel[..., 1], rel[..., 0]) - angle
-        bearing = (bearing + math.pi) % (2 * math.pi) - math.pi
-        return (gap <= cfg.object_range) & (np.abs(bearing) <= cfg.object_cone)
+        return objects_ahead(self.pos, self.angle, self.objects, cfg.bot.radius,
+                             cfg.terrain.object_diameter / 2, cfg.object_range, cfg.object_cone,
+                             (cfg.terrain.length, cfg.terrain.width))
 
     def _parts(self) -> list[np.ndarray]:
         return [*super()._parts(), self.object_ahead(), self.falls.fallen]
