@@ -3,7 +3,10 @@
 Usage: python benchmarks/terrain_throughput.py [--robots 4,100,1000] [--seconds 20] [--seed 0]
 Each robot count runs on the arena the scenario uses for it (4: terrain-basic, more:
 terrain-scalable), every robot running the library's ``three-task`` script. Prints a table
-(with how much faster than real time the arena simulates) and one JSON line.
+(with how much faster than real time the arena simulates, and how much faster its physics
+alone would: the floor) and one JSON line. The scalability experiment's speed is
+``--robots 1000 --seconds 1500``: the first seconds (the default 20) are nearly all
+phototaxis, the cheapest part of a run.
 """
 
 from __future__ import annotations
@@ -19,6 +22,9 @@ from swarmenv.swarmorph import load_script
 from swarmenv.swarmorph.interpreter import ScriptController
 from swarmenv.terrain.scenario import ARENAS
 
+PHYSICS_STEPS = 50
+"""Steps of bare physics timed after the run, for the physics-only column."""
+
 
 def bench(robots: int, seconds: float, seed: int) -> dict:
     """Wall time per step of the env and of the interpreter over ``seconds`` simulated."""
@@ -32,10 +38,16 @@ def bench(robots: int, seconds: float, seed: int) -> dict:
     env_s, act_s = time_control_loop(env, controller, obs, steps)
     dt = env.config.dt
     core = env.core
+    pushed, fell = int(core.pushed[0].sum()), int(core.fallen[0].sum())
+    # the floor: the physics of one step alone (its sub-steps), from where the run ended
+    t0 = time.perf_counter()
+    for _ in range(PHYSICS_STEPS):
+        core.io.step(dt, env.config.substeps)
+    physics_s = (time.perf_counter() - t0) / PHYSICS_STEPS
     return {"arena": arena, "robots": robots, "steps": steps, "build_s": build,
-            "pushed": int(core.pushed[0].sum()), "objects": int(core.n_objects),
-            "casualties": int(core.fallen[0].sum()),
-            "env_ms": env_s * 1e3, "interpreter_ms": act_s * 1e3,
+            "pushed": pushed, "objects": int(core.n_objects), "casualties": fell,
+            "env_ms": env_s * 1e3, "interpreter_ms": act_s * 1e3, "physics_ms": physics_s * 1e3,
+            "physics_real_time_factor": dt / physics_s,
             "robot_steps_per_s": robots / (env_s + act_s),
             "interpreter_robot_steps_per_s": robots / act_s,
             "real_time_factor": dt / (env_s + act_s)}
@@ -53,12 +65,15 @@ def main() -> None:
         p.error(f"--robots must be whole numbers separated by commas, got {args.robots!r}")
     rows = [bench(n, args.seconds, args.seed) for n in counts]
     print(f"three-task scenario, {args.seconds:g} simulated seconds, seed {args.seed}")
-    print(f"{'arena':>9} {'robots':>7} {'env step ms':>12} {'interpreter ms':>15} "
-          f"{'robot-steps/s':>14} {'interp. only':>13} {'x real time':>12} {'pushed':>8} {'fell':>5}")
+    print(f"{'arena':>9} {'robots':>7} {'env step ms':>12} {'physics ms':>11} {'interpreter ms':>15} "
+          f"{'robot-steps/s':>14} {'interp. only':>13} {'x real time':>12} {'physics only':>13} "
+          f"{'pushed':>8} {'fell':>5}")
     for r in rows:
-        print(f"{r['arena']:>9} {r['robots']:>7} {r['env_ms']:>12.2f} {r['interpreter_ms']:>15.2f} "
-              f"{r['robot_steps_per_s']:>14,.0f} {r['interpreter_robot_steps_per_s']:>13,.0f} "
-              f"{r['real_time_factor']:>12.1f} {r['pushed']:>4}/{r['objects']:<3} {r['casualties']:>5}")
+        print(f"{r['arena']:>9} {r['robots']:>7} {r['env_ms']:>12.2f} {r['physics_ms']:>11.2f} "
+              f"{r['interpreter_ms']:>15.2f} {r['robot_steps_per_s']:>14,.0f} "
+              f"{r['interpreter_robot_steps_per_s']:>13,.0f} {r['real_time_factor']:>12.1f} "
+              f"{r['physics_real_time_factor']:>13.1f} {r['pushed']:>4}/{r['objects']:<3} "
+              f"{r['casualties']:>5}")
     print(json.dumps({"benchmark": "terrain_throughput", "seconds": args.seconds, "rows": rows}))
 
 

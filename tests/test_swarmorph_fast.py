@@ -171,6 +171,10 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     for i in w[rng.random(len(w)) < 0.2]:
         ctl.robots[0][i].inbox[:] = [5]
         st.inbox[0, i] = 1
+    walkers = np.nonzero((np.arange(n) % 6 == 1) & (np.arange(n) % 5 == 0))[0]
+    tied = np.random.default_rng(14)  # random walks gripping or gripped: the walk is the same
+    obs[0, walkers, grip] = tied.random(len(walkers)) < 0.5
+    obs[0, walkers, grip + 1] = tied.choice([0, 1], len(walkers))
     sent = np.random.default_rng(13)  # its own draws: the others' set-up stays as it was
     for i in sends:  # queued or not yet, its last bits still going or through
         robot = ctl.robots[0][i]
@@ -211,6 +215,8 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     assert 0.1 < handled[np.arange(n) % 13 == 0].mean() < 0.9  # Retreat()
     assert 0.1 < handled[timed].mean() < 0.9  # Retreat(3s)
     assert 0.1 < handled[sends].mean() < 0.9  # SendRuleID(), Notify()
+    tied_up = walkers[(obs[0, walkers, grip] > 0) | (obs[0, walkers, grip + 1] > 0)]
+    assert handled[tied_up].mean() > 0.2
     assert 0.3 < handled[band].mean()  # the kernel glides them off (or along) the band
     drew = after["ints"][0, :, S.DRAWS] > before["ints"][0, :, S.DRAWS]
     assert drew[handled].sum() >= 5  # new legs, of random walks and of Connect()'s wandering

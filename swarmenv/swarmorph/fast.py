@@ -667,9 +667,7 @@ def _walk(o, g, cam, op: int, box: int, grip: int, f, n, row_leds, row_ground, a
     """A step of ``Phototaxis()`` (a free robot's, or an entity's) or ``RandomWalk()`` (a free
     robot's); False where it hands over."""
     connected = o[grip] > 0 or o[grip + 1] > 0
-    walk = op == OP_RANDOM_WALK
-    if walk and connected:
-        return False
+    walk = op == OP_RANDOM_WALK  # a random walk is a free robot's, connected or not (Python's)
     if n[S.FRESH]:
         n[S.FRESH] = 0
         n[S.FLAG_BITS] = 0
