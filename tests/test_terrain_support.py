@@ -262,3 +262,34 @@ def test_unsupported_skips_entities_clear_of_holes_and_agrees_with_every_hull():
         got = unsupported(pos, gripping, alive, t.ground, foot)
         np.testing.assert_array_equal(got, want)
         assert 0 < got.sum() < alive.sum()
+
+
+def test_the_rim_cache_gives_the_depths_of_tracing_every_footprint_again():
+    """Robots near the holes and pipes, half of them still from one step to the next, some
+    gripping each other: with the cache, each step's depths and falls are those traced from
+    scratch, and only the robots that moved (or first came near a hole) are traced again."""
+    from swarmenv.sim.support import RimCache
+
+    t = build_terrain()
+    rng = np.random.default_rng(8)
+    b, r = 2, 60
+    pos = np.stack([rng.uniform(1.5, 4.6, (b, r)), rng.uniform(0.1, 1.9, (b, r))], -1)
+    gripping = np.where(rng.random((b, r)) < 0.3, (np.arange(r) + 1) % r, -1)
+    alive = np.ones((b, r), dtype=bool)
+    cache = RimCache(b * r, FOOT.directions)
+    traced = []
+    for _ in range(8):
+        labels = entity_labels(gripping, alive)
+        got = support_depth(pos, labels, t.ground, FOOT, cache)
+        np.testing.assert_array_equal(got, support_depth(pos, labels, t.ground, FOOT))
+        np.testing.assert_array_equal(unsupported(pos, gripping, alive, t.ground, FOOT, cache),
+                                      unsupported(pos, gripping, alive, t.ground, FOOT))
+        traced.append(cache.traced)
+        moving = rng.random((b, r)) < 0.5
+        pos = pos + moving[..., None] * rng.normal(0.0, 0.01, (b, r, 2))
+        alive &= rng.random((b, r)) < 0.97
+    again = np.diff(traced)
+    assert traced[0] > 10  # the robots near holes, traced once
+    assert (again > 0).all() and (again < 0.8 * traced[0]).all()  # the moved ones only
+    with pytest.raises(ValueError, match="beyond this cache"):
+        support_depth(pos, entity_labels(gripping, alive), t.ground, FOOT, RimCache(3, FOOT.directions))

@@ -31,7 +31,7 @@ from swarmenv.sim.ground import (
 )
 from swarmenv.sim.sbot import SBots
 
-__all__ = ["Falls", "FootSpec", "entity_labels", "support_depth", "unsupported"]
+__all__ = ["Falls", "FootSpec", "RimCache", "entity_labels", "support_depth", "unsupported"]
 
 
 @dataclass(frozen=True)
@@ -308,15 +308,48 @@ def _centres_of_mass(p: np.ndarray, ent: np.ndarray, n_ent: int) -> tuple[np.nda
     return count, com
 
 
+class RimCache:
+    """The support extremes of footprints that reach a hole, kept per robot (flat index over
+    ``[B, R]``) while its centre stays exactly where it was: they depend on nothing but the
+    centre and the ground, so a robot standing still (most of a line waiting at the gap) is not
+    traced again. One cache serves one ground map and one :class:`FootSpec`."""
+
+    def __init__(self, robots: int, directions: int) -> None:
+        self.valid = np.zeros(robots, dtype=bool)
+        self.centre = np.zeros((robots, 2))
+        self.val = np.empty((robots, directions))
+        self.ext = np.empty((robots, directions, 2))
+        self.nearest_only: bool | None = None
+        self.traced = 0
+        """Footprints traced so far (the misses)."""
+
+    def extremes(self, rows: np.ndarray, centre: np.ndarray, nearest_only: bool,
+                 trace) -> tuple[np.ndarray, np.ndarray]:
+        """Values ``[m, D]`` and points ``[m, D, 2]`` for robots ``rows`` at ``centre[m, 2]``:
+        cached where the centre's bits are unchanged, else ``trace(centres)``."""
+        if rows.size and rows.max() >= self.valid.size:
+            raise ValueError(f"robot {rows.max()} is beyond this cache of {self.valid.size} robots")
+        if nearest_only != self.nearest_only:
+            self.valid[:], self.nearest_only = False, nearest_only
+        same = self.valid[rows] & (self.centre[rows].view(np.int64) == centre.view(np.int64)).all(1)
+        miss = rows[~same]
+        if len(miss):
+            self.val[miss], self.ext[miss] = trace(np.ascontiguousarray(centre[~same]))
+            self.centre[miss], self.valid[miss] = centre[~same], True
+            self.traced += len(miss)
+        return self.val[rows], self.ext[rows]
+
+
 def support_depth(pos: np.ndarray, labels: np.ndarray, ground: GroundMap,
-                  foot: FootSpec = FootSpec()) -> np.ndarray:
+                  foot: FootSpec = FootSpec(), cache: RimCache | None = None) -> np.ndarray:
     """How far ``[B, R]`` each robot's entity has its centre of mass inside its support
     (negative outside, −inf with no support; nan for robots labelled −1).
 
     The support's convex hull is traced by its extreme point in each of ``directions``
     directions, and the depth is the least distance from the centre of mass to the lines
     through consecutive extreme points: the hull's sides. A robot whose footprint reaches
-    no hole stands on all of it, a disc, whose extreme points are exact.
+    no hole stands on all of it, a disc, whose extreme points are exact. ``cache`` keeps the
+    traced footprints of robots that have not moved (the same answers).
     """
     flat, lab = pos.reshape(-1, 2), labels.ravel()
     idx = np.flatnonzero(lab >= 0)
@@ -336,13 +369,18 @@ def support_depth(pos: np.ndarray, labels: np.ndarray, ground: GroundMap,
     near = ground.near_hole(p, foot.radius)
     if near.any():
         centre = np.ascontiguousarray(p[near])
-        val_near, ext_near = np.empty((len(centre), len(u))), np.empty((len(centre), len(u), 2))
-        grid = ground.near_grid(foot.radius)
-        _near_extremes(centre, u, foot.radius, foot.radius ** 2, foot.nudge,
-                       ground.holes, *grid.args(), ground.grid_args(), *ground.pipes()[:2],
-                       *grid_arrays(ground.pipe_grid(foot.radius)), _nearest_only(centre, foot),
-                       val_near, ext_near)
-        val[near], ext[near] = val_near, ext_near
+        nearest_only = _nearest_only(centre, foot)
+
+        def trace(c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            v, e = np.empty((len(c), len(u))), np.empty((len(c), len(u), 2))
+            _near_extremes(c, u, foot.radius, foot.radius ** 2, foot.nudge, ground.holes,
+                           *ground.near_grid(foot.radius).args(), ground.grid_args(),
+                           *ground.pipes()[:2], *grid_arrays(ground.pipe_grid(foot.radius)),
+                           nearest_only, v, e)
+            return v, e
+
+        val[near], ext[near] = (trace(centre) if cache is None
+                                else cache.extremes(idx[near], centre, nearest_only, trace))
     order = np.argsort(ent, kind="stable")
     starts = np.r_[0, np.cumsum(count)[:-1]]
     depth = np.empty(n_ent)
@@ -373,15 +411,16 @@ def _on_whole_discs(p: np.ndarray, lab: np.ndarray, n_labels: int, ground: Groun
 
 
 def unsupported(pos: np.ndarray, gripping: np.ndarray, alive: np.ndarray, ground: GroundMap,
-                foot: FootSpec = FootSpec()) -> np.ndarray:
-    """Which live robots ``[B, R]`` belong to an entity that does not stand (see module)."""
+                foot: FootSpec = FootSpec(), cache: RimCache | None = None) -> np.ndarray:
+    """Which live robots ``[B, R]`` belong to an entity that does not stand (see module);
+    ``cache`` as :func:`support_depth`'s."""
     labels = entity_labels(gripping, alive).ravel()
     live = np.flatnonzero(labels >= 0)
     whole = np.zeros(labels.size, dtype=bool)
     if len(live):
         whole[live] = _on_whole_discs(pos.reshape(-1, 2)[live], labels[live], labels.size, ground, foot)
     labels = np.where(whole, -1, labels).reshape(alive.shape)
-    depth = support_depth(pos, labels, ground, foot)
+    depth = support_depth(pos, labels, ground, foot, cache)
     return alive & ~whole.reshape(alive.shape) & ~(depth >= foot.margin)
 
 
@@ -400,12 +439,14 @@ class Falls:
             raise ValueError("every world needs the same number of s-bots")
         self.fallen = np.stack([b.gone for b in self.bots])
         """Robots that have fallen ``[B, R]``."""
+        self.rims = RimCache(self.fallen.size, foot.directions)
+        """The traced footprints of robots standing still near a hole."""
 
     def check(self, pos: np.ndarray) -> np.ndarray:
         """Drop the entities that no longer stand, given robot positions ``[B, R, 2]``;
         returns the robots that fell now ``[B, R]``."""
         gripping = np.stack([b.gripping for b in self.bots])
-        down = unsupported(pos, gripping, ~self.fallen, self.ground, self.foot)
+        down = unsupported(pos, gripping, ~self.fallen, self.ground, self.foot, self.rims)
         for w, i in np.argwhere(down):  # falls are rare events: a loop over them is cheap
             self.bots[w].fall(int(i))
         self.fallen |= down
