@@ -170,6 +170,7 @@ def test_the_camera_sees_lit_sectors_of_others_within_half_a_metre():
     np.testing.assert_array_equal(noisy[0], noisy[1])
     with pytest.raises(ValueError, match="seeded rng"):
         camera(pos, angle, leds, spec.radius, noise=0.05)
+    assert not camera(pos, angle, leds, spec.radius, k=0).size  # k = 0: nothing to report
 
 
 def _camera_reference(pos, angle, leds, radius, view, k):

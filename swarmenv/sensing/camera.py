@@ -36,6 +36,8 @@ def camera(pos: np.ndarray, angle: np.ndarray, leds: np.ndarray, radius: float, 
     b, n = pos.shape[:2]
     k_eff = min(k, n * 8)
     out = np.zeros((b, n, k, 4))
+    if k_eff <= 0:
+        return out  # nothing to see, or nobody to see it
     _kernel(np.ascontiguousarray(pos, dtype=np.float64), np.ascontiguousarray(angle, dtype=np.float64),
             np.ascontiguousarray(leds.reshape(b, n * 8), dtype=np.int64), float(radius), float(view),
             float(view) + float(radius), k_eff, out)
