@@ -161,9 +161,9 @@ def test_bad_config_and_actions():
 
 
 def _runs(name: str, robots: int, steps: int = 2000, worlds: int = 5,
-          drop: tuple[int, int | list[int]] | None = None, seed: int | list[int] = 0):
-    """Run a reference controller in ``worlds`` seeded worlds; ``drop`` = (step, robot)
-    removes that robot (or robot ``drop[1][b]`` in world ``b``) in every world mid-run."""
+          drop: tuple[int, list[int]] | None = None, seed: int | list[int] = 0):
+    """Run a reference controller in ``worlds`` seeded worlds; ``drop`` = (step, robots)
+    removes robot ``drop[1][b]`` from world ``b`` at that step."""
     from swarmenv.envs.formation.controllers import formation_of, make_controller
 
     env = swarmenv.batched_env("formation", n_worlds=worlds, robots=robots, formation=formation_of(name),
@@ -175,9 +175,8 @@ def _runs(name: str, robots: int, steps: int = 2000, worlds: int = 5,
     for t in range(steps):
         if drop is not None and t == drop[0]:
             before = env.core.metrics()
-            who = drop[1] if isinstance(drop[1], list) else [drop[1]] * worlds
             for b in range(worlds):
-                env.remove(b, who[b])
+                env.remove(b, drop[1][b])
             obs = env.core.observe()
         obs, *_, info = env.step(ctrl.act(obs))
     return start, before, info
@@ -273,7 +272,7 @@ def test_the_formation_survives_a_robot_dropping_out(name: str, robots: int, who
 @pytest.mark.parametrize("name", LATTICES + CHAIN_NAMES)
 def test_reference_controllers_form_with_100_robots(name: str):
     steps, drop = (4000, 2500) if name in LATTICES else (12000, 9500)
-    _, _, info = _runs(name, 100, steps=steps, worlds=2, drop=(drop, 50))
+    _, _, info = _runs(name, 100, steps=steps, worlds=2, drop=(drop, [50, 50]))
     assert (info["formed_at"] >= 0).all(), info["formed_at"]
     assert (info["error"] < 0.15).all(), info["error"]
 

@@ -46,17 +46,23 @@ def _kernel(pos, angle, objects, radius, object_radius, reach, cone, side, nx, n
     for w in range(pos.shape[0]):
         for i in range(pos.shape[1]):
             px, py = pos[w, i, 0], pos[w, i, 1]
-            if not (px == px and py == py):
-                continue
-            cx, cy = _cell(px, side, nx), _cell(py, side, ny)
-            for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
-                for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
-                    c = gy * nx + gx
-                    for m in range(start[w, c], start[w, c + 1]):
-                        j = members[w, m]
-                        rx, ry = objects[w, j, 0] - px, objects[w, j, 1] - py
-                        gap = np.sqrt(rx * rx + ry * ry) - radius - object_radius
-                        bearing = math.atan2(ry, rx) - angle[w, i]
-                        bearing = wrap(bearing)
-                        if gap <= reach and abs(bearing) <= cone:
-                            out[w, i] = True
+            if px == px and py == py:
+                out[w, i] = _sees(w, px, py, angle[w, i], objects, radius, object_radius, reach, cone,
+                                  side, nx, ny, start, members)
+
+
+@numba.njit(cache=True, fastmath=False, inline="always")
+def _sees(w, px, py, heading, objects, radius, object_radius, reach, cone, side, nx, ny, start,
+          members) -> bool:
+    """Whether the robot at (px, py) heading ``heading`` detects an object of world ``w``."""
+    cx, cy = _cell(px, side, nx), _cell(py, side, ny)
+    for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
+        for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
+            c = gy * nx + gx
+            for m in range(start[w, c], start[w, c + 1]):
+                j = members[w, m]
+                rx, ry = objects[w, j, 0] - px, objects[w, j, 1] - py
+                gap = np.sqrt(rx * rx + ry * ry) - radius - object_radius
+                if gap <= reach and abs(wrap(math.atan2(ry, rx) - heading)) <= cone:
+                    return True  # one is enough
+    return False

@@ -9,14 +9,7 @@ import numpy as np
 
 from swarmenv.sensing.angles import wrap
 
-__all__ = ["camera", "sector_points"]
-
-
-def sector_points(pos: np.ndarray, angle: np.ndarray, radius: float) -> np.ndarray:
-    """World positions ``[B, R, 8, 2]`` of each robot's 8 LED sectors (sector ``s`` is
-    centred on bearing 45°·s, counter-clockwise from the front)."""
-    at = angle[..., None] + np.arange(8) * (np.pi / 4)
-    return pos[..., None, :] + radius * np.stack([np.cos(at), np.sin(at)], -1)
+__all__ = ["camera"]
 
 
 def camera(pos: np.ndarray, angle: np.ndarray, leds: np.ndarray, radius: float, view: float = 0.5,

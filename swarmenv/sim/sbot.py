@@ -131,11 +131,12 @@ class SBots:
         self.slot[i] = -1
 
     def fall(self, i: int) -> None:
-        """Robot ``i`` fell: its connections open, it stops colliding and driving where it
-        is, and no robot grips it again."""
+        """Robot ``i`` fell: its connections open, its LEDs go off, it stops colliding and
+        driving where it is, and no robot grips it again."""
         for j in [i, *np.flatnonzero(self.gripping == i)]:
             self.release(int(j))
         self.gone[i] = True
+        self.leds[i] = 0
         self.world.freeze_robot(self.first + i)
 
     def check_loads(self, dt: float) -> list[int]:

@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 from swarmenv.sensing.angles import wrap
-from swarmenv.sim.ground import FLOOR, HOLE, LEFT_BAR, PIPE, REFLECTIVE, RIGHT_BAR
+from swarmenv.sim.ground import FLOOR, HOLE, LEFT_BAR, PIPE, REFLECTIVE, RIGHT_BAR, SENSOR_BEARINGS
 from swarmenv.swarmorph import state as S
 
 __all__ = ["OP_CONNECT", "OP_OPEN_SLOT", "OP_OTHER", "OP_PHOTOTAXIS", "OP_RANDOM_WALK", "OP_RECEIVE_RULE",
@@ -35,7 +35,6 @@ link, waiting for the last bits to go through)."""
 
 RED, GREEN, BLUE = 1, 2, 3
 FRONT, BACK, LEFT, RIGHT = range(4)
-SENSOR_AT = (0.0, math.pi, math.pi / 2, -math.pi / 2)  # the ground sensors' bearings
 TRAIL = (BACK, FRONT, RIGHT, LEFT)  # the sensor opposite each
 GO, EDGE, OBJECT, WAIT, ENTITY, HOLE_MODE, GIVEWAY = (
     S.MODES.index(m) for m in ("go", "edge", "object", "wait", "entity", "hole", "giveway"))
@@ -92,11 +91,6 @@ def uniform(ints, lo: float, hi: float) -> float:
 
 
 @numba.njit(cache=True, inline="always")
-def _wrap(a: float) -> float:
-    return wrap(a)
-
-
-@numba.njit(cache=True, inline="always")
 def _clip(x: float, lo: float, hi: float) -> float:
     return min(max(x, lo), hi)
 
@@ -134,6 +128,24 @@ def _point(cam, j: int) -> tuple[float, float]:
     return cam[j, 1] * math.cos(cam[j, 2]), cam[j, 1] * math.sin(cam[j, 2])
 
 
+@numba.njit(cache=True)
+def lit_points(cam) -> np.ndarray:
+    """The entries of ``cam[k, 4]`` (float64) that are present, in their order, as rows (x, y
+    in the robot's frame, range, colour): ``OnTerrain.leds``, by the kernel's :func:`_point`."""
+    m = 0
+    for j in range(cam.shape[0]):
+        if cam[j, 0] > 0:
+            m += 1
+    out = np.empty((m, 4))
+    e = 0
+    for j in range(cam.shape[0]):
+        if cam[j, 0] > 0:
+            out[e, 0], out[e, 1] = _point(cam, j)
+            out[e, 2], out[e, 3] = cam[j, 1], cam[j, 3]
+            e += 1
+    return out
+
+
 @numba.njit(cache=True, inline="always")
 def _start_edge(f, n, light: float, clear: bool) -> None:
     """``OnTerrain._start_edge``: along the hole's edge toward the light's side (``clear``:
@@ -162,7 +174,7 @@ def _still(act) -> None:
 @numba.njit(cache=True, inline="always")
 def _glide(act, speed: float, bearing: float, k) -> None:
     act[0] = act[1] = _clip(speed / k[K_MAX_SPEED], -1.0, 1.0)
-    act[13] = _wrap(bearing)
+    act[13] = wrap(bearing)
 
 
 @numba.njit(cache=True)
@@ -179,9 +191,9 @@ def _glide_clear(o, act, way: float, speed: float, k) -> bool:
 @numba.njit(cache=True, inline="always")
 def _lead(way: float) -> int:
     """``on_terrain._lead``: the ground sensor nearest bearing ``way``."""
-    lead, least = 0, abs(_wrap(way - SENSOR_AT[0]))
+    lead, least = 0, abs(wrap(way - SENSOR_BEARINGS[0]))
     for s in range(1, 4):
-        gap = abs(_wrap(way - SENSOR_AT[s]))
+        gap = abs(wrap(way - SENSOR_BEARINGS[s]))
         if gap < least:
             lead, least = s, gap
     return lead
@@ -262,14 +274,14 @@ def _edge(o, g, light: float, cam, f, n, act, k) -> bool:
     if (phase == P_TURN or phase == P_SEEK or phase == P_MEASURE) and _paused(cam, f, k):
         return True
     if phase == P_TURN:
-        if _turn_to(act, _wrap(light - target), k):
+        if _turn_to(act, wrap(light - target), k):
             n[S.W_PHASE] = P_SEEK
         return True
     if phase == P_SEEK or phase == P_MEASURE:
         code = g[hole_side]
         if max(o[6], o[7], o[13]) > k[K_BLOCKED]:
             return False  # turn back, or give the edge up to a crowd (a draw): Python's
-        tilt = side * _wrap(light - target)
+        tilt = side * wrap(light - target)
         lag = -k[K_SENSOR_REACH] * math.sin(tilt)
         if phase == P_SEEK:
             if code == REFLECTIVE or code == FLOOR:
@@ -296,7 +308,7 @@ def _edge(o, g, light: float, cam, f, n, act, k) -> bool:
         near = _is_drop(g[hole_side]) or _is_drop(g[FRONT])
         aim = target + (-side if near else side) * k[K_EDGE_TILT]
         speed = 0.0 if _is_drop(g[FRONT]) else k[K_EDGE_SPEED]
-        _wheels(act, speed, _clip(3.0 * _wrap(light - aim), -k[K_TURN_RATE], k[K_TURN_RATE]), k)
+        _wheels(act, speed, _clip(3.0 * wrap(light - aim), -k[K_TURN_RATE], k[K_TURN_RATE]), k)
         return True
     if phase == P_BACK:
         f[S.W_DIST] += k[K_EDGE_SPEED] * k[K_DT]
@@ -304,7 +316,7 @@ def _edge(o, g, light: float, cam, f, n, act, k) -> bool:
             n[S.W_PHASE] = P_FACE
             return True
         _wheels(act, -math.copysign(k[K_EDGE_SPEED], f[S.W_GOAL]),
-                _clip(3.0 * _wrap(light - target), -k[K_TURN_RATE], k[K_TURN_RATE]), k)
+                _clip(3.0 * wrap(light - target), -k[K_TURN_RATE], k[K_TURN_RATE]), k)
         return True
     if phase == P_FACE:
         if _turn_to(act, light, k):
@@ -321,7 +333,7 @@ def _give_way(o, light: float, f, n, act, k) -> bool:
     """``OnTerrain._give_way``: back away from the light, then rest."""
     if n[S.W_PHASE] == P_AWAY:
         f[S.W_DIST] += k[K_CRUISE] * k[K_DT]
-        if f[S.W_DIST] >= f[S.W_GOAL] or not _glide_clear(o, act, _wrap(light + math.pi), k[K_CRUISE], k):
+        if f[S.W_DIST] >= f[S.W_GOAL] or not _glide_clear(o, act, wrap(light + math.pi), k[K_CRUISE], k):
             n[S.W_PHASE] = P_REST
             f[S.W_DIST] = 0.0
         return True
@@ -392,13 +404,13 @@ def _go(o, g, walk: bool, light: float, band: bool, f, n, act, k) -> bool:
         return True
     if walk and shiny:  # keep off reflective floor, as off an obstacle
         f[S.LEG] = 0.0
-        away = _wrap(light + math.pi)
+        away = wrap(light + math.pi)
         lead = _lead(light)
         beyond = _is_shiny(g[TRAIL[lead]]) and not _is_shiny(g[lead])
         if (_is_shiny(g[BACK]) or beyond) and not _any_drop(g):
             # on it, or met from beyond: off it, or back across it, away from the light; robots
             # in the way: along it, to the left or the right
-            for way in (away, _wrap(away + math.pi / 2), _wrap(away - math.pi / 2)):
+            for way in (away, wrap(away + math.pi / 2), wrap(away - math.pi / 2)):
                 if _glide_clear(o, act, way, k[K_CRUISE], k):
                     return True
         if not f[S.W_TURN]:  # turn toward the freer side, and keep turning that way until off it
@@ -514,7 +526,7 @@ def _retreat(o, g, timed: bool, f, n, act, k) -> bool:
             return False
         if not _any_shiny(g):
             return False
-        way = _wrap(math.atan2(o[5], o[4]) + math.pi)
+        way = wrap(math.atan2(o[5], o[4]) + math.pi)
     if _is_drop(g[_lead(way)]):
         return False
     if not _glide_clear(o, act, way, k[K_CRUISE], k) and timed:

@@ -32,7 +32,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from swarmenv.sim.ground import FLOOR, HOLE, LEFT_BAR, PIPE, REFLECTIVE, RIGHT_BAR
+from swarmenv.sim.ground import FLOOR, HOLE, LEFT_BAR, PIPE, REFLECTIVE, RIGHT_BAR, SENSOR_BEARINGS
 from swarmenv.swarmorph import fast
 from swarmenv.swarmorph.state import WalkView
 
@@ -40,7 +40,6 @@ __all__ = ["OnTerrain", "TerrainBehaviour"]
 
 RED, GREEN, BLUE = 1, 2, 3
 FRONT, BACK, LEFT, RIGHT = range(4)
-SENSOR_AT = np.array([0.0, math.pi, math.pi / 2, -math.pi / 2])  # ground sensors' bearings
 BARS = (LEFT_BAR, RIGHT_BAR)
 DROPS = (HOLE, PIPE)  # nothing to stand on (a pipe carries only along its top line)
 SHINY = (REFLECTIVE, LEFT_BAR, RIGHT_BAR)
@@ -155,7 +154,7 @@ def _wrap(a: float) -> float:
 
 def _lead(way: float) -> int:
     """The ground sensor nearest bearing ``way`` (the first of two as near)."""
-    return int(np.argmin(np.abs([_wrap(way - a) for a in SENSOR_AT])))
+    return int(np.argmin(np.abs([_wrap(way - a) for a in SENSOR_BEARINGS])))
 
 
 class OnTerrain:
@@ -180,10 +179,8 @@ class OnTerrain:
 
     def leds(self, o: np.ndarray) -> np.ndarray:
         """Lit LEDs in view ``[m, 4]``: x, y (robot frame), range, colour."""
-        cam = o[self.ctl._cam].reshape(-1, 4)
-        # math's cos and sin, as the compiled steps' (numpy's may round otherwise)
-        return np.array([[r * math.cos(b), r * math.sin(b), r, c] for seen, r, b, c in cam if seen > 0],
-                        dtype=np.float64).reshape(-1, 4)
+        # the compiled steps' own arithmetic (numpy's cos and sin may round otherwise)
+        return fast.lit_points(np.ascontiguousarray(o[self.ctl._cam].reshape(-1, 4), dtype=np.float64))
 
     def parent_colour(self, o: np.ndarray) -> int:
         """The colour of the gripped robot's LED nearest my gripper tip (0 if none is near)."""
@@ -624,7 +621,7 @@ class OnTerrain:
 
     def _drop_toward(self, o: np.ndarray, way: float) -> bool:
         """Whether the ground sensor nearest bearing ``way`` reads a hole or a pipe."""
-        sensor = int(np.argmin(np.abs([_wrap(way - a) for a in SENSOR_AT])))
+        sensor = int(np.argmin(np.abs([_wrap(way - a) for a in SENSOR_BEARINGS])))
         return bool(self.ground(o)[sensor] in DROPS)
 
     # -------------------------------------------------- retreat

@@ -98,9 +98,7 @@ class TerrainCore(AssemblyCore):
         return self.angle + act[..., ACTION_SIZE]
 
     def _after_physics(self) -> None:
-        down = self.falls.check(self.pos)
-        for w, i in np.argwhere(down):  # falls are rare: a loop over them is cheap
-            self.bots[w].leds[i] = 0
+        self.falls.check(self.pos)  # the fallen robots' LEDs go off with them (SBots.fall)
 
     def _outcome(self) -> tuple[np.ndarray, np.ndarray]:
         cfg = self.config
