@@ -246,3 +246,34 @@ def test_messages_take_five_bits_a_symbol_at_the_bandwidth_and_die_with_the_link
         slow.send(0, 1, [32])
     with pytest.raises(ValueError, match="bandwidth"):
         Links(2, bandwidth=0.0)
+
+
+def test_the_camera_cache_gives_the_readings_computed_afresh_while_robots_move_and_stand():
+    """Step after step some robots stand, some creep, some jump far (out of a neighbour's view,
+    or into it), LEDs change: the cached camera reads exactly what it reads without a cache,
+    and it reuses the readings of robots round which nothing moved."""
+    from swarmenv.sensing.camera import CameraCache, camera
+
+    rng = np.random.default_rng(8)
+    b, n = 2, 150
+    pos, angle = rng.uniform(0, 3, (b, n, 2)), rng.uniform(-math.pi, math.pi, (b, n))
+    leds = (rng.integers(0, 4, (b, n, 8)) * (rng.random((b, n, 8)) < 0.7)).astype(np.int8)
+    r = SBotSpec().radius
+    cache = CameraCache()
+    for step in range(40):
+        view = camera(pos, angle, leds, r, 0.5, 16, cache=cache)
+        np.testing.assert_array_equal(view, camera(pos, angle, leds, r, 0.5, 16))
+        with pytest.raises(ValueError):
+            view[0, 0, 0, 0] = 2.0  # the cache's own copy: read-only
+        creep = rng.random((b, n)) < 0.01
+        pos[creep] += rng.normal(0, 0.01, (creep.sum(), 2))
+        angle[rng.random((b, n)) < 0.01] += 0.1
+        jump = rng.random((b, n)) < 0.003  # far off, or back into the crowd
+        pos[jump] = np.where(rng.random((jump.sum(), 1)) < 0.5, rng.uniform(5, 6, (jump.sum(), 2)),
+                             rng.uniform(0, 3, (jump.sum(), 2)))
+        leds[rng.random((b, n, 8)) < 0.001] = rng.integers(0, 4)
+        if step == 20:
+            pos[0, 0] = pos[0, 1] + 0.2  # into a neighbour's view from anywhere
+    assert cache.reused > 0.1 * 40 * b * n
+    moved = camera(pos[:1], angle[:1], leds[:1], r, 0.5, 16, cache=cache)  # other worlds: afresh
+    np.testing.assert_array_equal(moved, camera(pos[:1], angle[:1], leds[:1], r, 0.5, 16))

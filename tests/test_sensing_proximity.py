@@ -208,3 +208,34 @@ def test_above_the_grid_threshold_each_robot_reads_what_comparing_every_robot_re
     every = cone_proximity(pos, angle, R, REACH, (6.0, 4.0), **kw)
     np.testing.assert_array_equal(grid, every)
     assert (grid > 0).any(-1).mean() > 0.5 and not grid[~present].any()
+
+
+def test_the_cache_gives_the_readings_computed_afresh_while_robots_and_circles_move():
+    """Step after step some robots stand, some creep or jump (out of a neighbour's reach, or
+    into it), some fall or come back, circles move: the cached readings are those computed
+    without a cache, bit for bit, and robots round which nothing moved are reused."""
+    from swarmenv.sensing.proximity import ProximityCache
+
+    rng = np.random.default_rng(21)
+    b, n = 2, 120
+    pos, angle = rng.uniform(0.0, 2.0, (b, n, 2)), rng.uniform(-np.pi, np.pi, (b, n))
+    present = np.ones((b, n), dtype=bool)
+    circles = rng.uniform(0.0, 2.0, (b, 6, 2))
+    cache = ProximityCache()
+    for _ in range(40):
+        kw = dict(present=present, circles=circles, circle_radius=0.1, reflectivity=1.5, wall_inset=0.05)
+        cached = cone_proximity(pos, angle, R, REACH, (3.0, 2.0), cache=cache, **kw)
+        np.testing.assert_array_equal(cached, cone_proximity(pos, angle, R, REACH, (3.0, 2.0), **kw))
+        with pytest.raises(ValueError):
+            cached[0, 0, 0] = 0.5  # the cache's own copy: read-only
+        creep = rng.random((b, n)) < 0.01
+        pos[creep] += rng.normal(0, 0.01, (creep.sum(), 2))
+        angle[rng.random((b, n)) < 0.01] += 0.1
+        jump = rng.random((b, n)) < 0.004
+        pos[jump] = rng.uniform(0.0, 2.0, (jump.sum(), 2))
+        present = present ^ (rng.random((b, n)) < 0.003)
+        circles = circles.copy()
+        circles[rng.random((b, 6)) < 0.05] += 0.05
+        hop = rng.random((b, 6)) < 0.03  # away from the robots it was beside, or to others
+        circles[hop] = rng.uniform(0.0, 2.0, (hop.sum(), 2))
+    assert cache.reused > 0.1 * 40 * b * n

@@ -111,6 +111,10 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     st.ints[..., S.W_MODE] = rng.choice(modes, (1, n))
     phases = ("turn", "seek", "measure", "back", "face", "away", "rest")
     st.ints[..., S.W_PHASE] = rng.choice([S.PHASES.index(p) for p in phases], (1, n))
+    placing = st.ints[0, :, S.W_MODE] == S.MODES.index("object")  # behind an object, in its steps
+    scan = np.random.default_rng(15)  # (its own draws: the others' set-up stays as it was)
+    scan_phases = [S.PHASES.index(p) for p in ("face", "left", "right", "centre", "out", "in")]
+    st.ints[0, placing, S.W_PHASE] = scan.choice(scan_phases, placing.sum())
     st.ints[..., S.W_CODE] = rng.choice([LEFT_BAR, RIGHT_BAR], (1, n))
     st.ints[..., S.W_FLAG] = rng.integers(1, len(S.WAIT_FLAGS), (1, n))
     for field in (S.FRESH, S.W_OVER_HOLE, S.W_SET_OFF, S.W_ARMED, S.GRIPPER):
@@ -223,5 +227,8 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     entity = np.zeros(n, dtype=bool)
     entity[e] = (obs[0, e, grip] > 0) | (obs[0, e, grip + 1] > 0)
     assert handled[entity].mean() > 0.1 and not handled[entity].all()
-    for m in ("go", "edge", "hole", "wait", "entity", "giveway"):  # every mode the kernel takes
+    for p in scan_phases:  # placing itself behind an object, every step of it
+        assert handled[placing & (before["ints"][0, :, S.W_PHASE] == p)].any(), S.PHASES[p]
+    assert not handled[placing].all()  # ... and the object met, its flag set: Python's
+    for m in ("go", "edge", "hole", "wait", "entity", "object", "giveway"):  # every mode the kernel takes
         assert handled[mode == S.MODES.index(m)].any(), m

@@ -87,6 +87,25 @@ def test_the_ground_sensors_read_front_back_left_right_at_the_rim():
     assert T.ground.sensors(np.array([3.94, 1.0]), 0.0, r)[0] == FLOOR
 
 
+def test_the_sensor_cache_keeps_the_codes_of_robots_that_stand_and_reads_the_others_anew():
+    from swarmenv.sim.ground import SensorCache
+
+    rng = np.random.default_rng(3)
+    pos, angle = rng.uniform([1.5, 0.2], [4.5, 1.8], (2, 300, 2)), rng.uniform(-math.pi, math.pi, (2, 300))
+    cache = SensorCache()
+    for _ in range(20):
+        got = T.ground.sensors(pos, angle, CFG.ground_reach, cache=cache)
+        np.testing.assert_array_equal(got, T.ground.sensors(pos, angle, CFG.ground_reach))
+        with pytest.raises(ValueError):
+            got[0, 0, 0] = HOLE  # the cache's own copy: read-only
+        moving = rng.random((2, 300)) < 0.3
+        pos[moving] += rng.normal(0, 0.05, (moving.sum(), 2))
+        angle[rng.random((2, 300)) < 0.1] += 0.5
+    assert 0.4 * 20 * 600 < cache.reused < 0.7 * 20 * 600  # the robots that stood
+    other = T.ground.sensors(pos[:1], angle[:1], CFG.ground_reach, cache=cache)  # another swarm
+    np.testing.assert_array_equal(other, T.ground.sensors(pos[:1], angle[:1], CFG.ground_reach))
+
+
 def test_light_bearing_is_relative_to_the_heading():
     pos = np.array([[1.0, 1.0], [1.0, 1.0], [8.0, 0.0], [8.0, 2.0], [1.0, 1.0]])
     angle = np.array([0.0, math.pi / 2, 0.0, 0.0, math.pi])

@@ -8,7 +8,7 @@ import numba
 import numpy as np
 
 from swarmenv.sensing.angles import wrap
-from swarmenv.sensing.proximity import _cell, _grid
+from swarmenv.sensing.grid import cell, grid
 
 __all__ = ["objects_ahead"]
 
@@ -33,7 +33,7 @@ def objects_ahead(pos: np.ndarray, angle: np.ndarray, objects: np.ndarray, radiu
         raise ValueError(f"objects must be [B, K, 2] for {angle.shape[0]} worlds, got {objects.shape}")
     side = (float(reach) + float(radius) + float(object_radius)) * (1 + 1e-9) + 1e-12
     nx, ny = math.floor(arena[0] / side) + 1, math.floor(arena[1] / side) + 1
-    start, members = _grid(objects, np.ones(objects.shape[:2], dtype=np.bool_), side, nx, ny)
+    start, members = grid(objects, np.ones(objects.shape[:2], dtype=np.bool_), side, nx, ny)
     out = np.zeros(angle.shape, dtype=np.bool_)
     _kernel(pos, angle, objects, float(radius), float(object_radius), float(reach), float(cone),
             side, nx, ny, start, members, out)
@@ -55,7 +55,7 @@ def _kernel(pos, angle, objects, radius, object_radius, reach, cone, side, nx, n
 def _sees(w, px, py, heading, objects, radius, object_radius, reach, cone, side, nx, ny, start,
           members) -> bool:
     """Whether the robot at (px, py) heading ``heading`` detects an object of world ``w``."""
-    cx, cy = _cell(px, side, nx), _cell(py, side, ny)
+    cx, cy = cell(px, side, nx), cell(py, side, ny)
     for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
         for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
             c = gy * nx + gx

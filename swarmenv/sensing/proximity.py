@@ -10,8 +10,9 @@ from numba import prange
 from numpy.typing import ArrayLike
 
 from swarmenv.sensing.geometry import _GEOM_CIRCLE, _GEOM_HALFPLANE, _ray_entry
+from swarmenv.sensing.grid import calm, cell, grid
 
-__all__ = ["cone_proximity"]
+__all__ = ["ProximityCache", "cone_proximity"]
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -37,37 +38,6 @@ def _fold(out, row, entry, width, half_w, sectors, ray_x, ray_y, geom, px, py, g
 
 
 @numba.njit(cache=True, fastmath=False, inline="always")
-def _cell(x: float, side: float, n: int) -> int:
-    """A coordinate's grid cell, clamped to the grid (clamping never parts neighbours)."""
-    if not x == x:
-        return 0
-    return min(max(math.floor(min(max(x / side, -1.0), n + 1.0)), 0), n - 1)
-
-
-@numba.njit(cache=True, fastmath=False)
-def _grid(xy, present, side, nx, ny):
-    """The present robots of each world by grid cell: CSR ``start[B, nx·ny + 1]``, ``members``."""
-    n_worlds, n = present.shape
-    start = np.zeros((n_worlds, nx * ny + 1), dtype=np.int64)
-    members = np.empty((n_worlds, n), dtype=np.int64)
-    cell = np.empty(n, dtype=np.int64)
-    for b in range(n_worlds):
-        for i in range(n):
-            cell[i] = -1
-            if present[b, i]:
-                cell[i] = _cell(xy[b, i, 1], side, ny) * nx + _cell(xy[b, i, 0], side, nx)
-                start[b, cell[i] + 1] += 1
-        for c in range(nx * ny):
-            start[b, c + 1] += start[b, c]
-        fill = start[b, :-1].copy()
-        for i in range(n):
-            if cell[i] >= 0:
-                members[b, fill[cell[i]]] = i
-                fill[cell[i]] += 1
-    return start, members
-
-
-@numba.njit(cache=True, fastmath=False, inline="always")
 def _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading, cx, cy, rc, rr,
            radius) -> None:
     """Fold a disc of radius ``rc`` at (cx, cy), read up to ``rr``, into robot ``row``'s readings."""
@@ -88,7 +58,7 @@ def _fold_cells(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, headi
                 rc, rr, radius, side, nx, ny, start, members) -> None:
     """Fold in the discs (``centres[K, 2]``, radius ``rc``, read up to ``rr``) of the grid cells
     round (px, py), all but disc ``skip``."""
-    ix, iy = _cell(px, side, nx), _cell(py, side, ny)
+    ix, iy = cell(px, side, nx), cell(py, side, ny)
     for cy_ in range(max(iy - 1, 0), min(iy + 2, ny)):
         for cx_ in range(max(ix - 1, 0), min(ix + 2, nx)):
             c = cy_ * nx + cx_
@@ -151,24 +121,95 @@ def _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, c
 
 
 @numba.njit(cache=True, fastmath=False)
-def _serial(out, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
-            circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
-               c_start, c_members):
+def _serial(out, keep, xy, ang, present, radius, reach, sectors, walls, circles,
+            circle_radius, circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
+            c_start, c_members):
     for row in range(out.shape[0]):
+        if keep[row]:
+            continue  # its last readings stay
+        out[row, :] = 0.0
         _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
                circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
                c_start, c_members)
 
 
 @numba.njit(parallel=True, cache=True, fastmath=False)
-def _parallel(out, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
-              circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
-               c_start, c_members):
+def _parallel(out, keep, xy, ang, present, radius, reach, sectors, walls, circles,
+              circle_radius, circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
+              c_start, c_members):
     # flat over every robot of every world, so few worlds of many robots still share the cores
     for row in prange(out.shape[0]):
+        if keep[row]:
+            continue  # its last readings stay
+        out[row, :] = 0.0
         _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
                circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
                c_start, c_members)
+
+
+@numba.njit(cache=True, fastmath=False)
+def _still_rows(xy, ang, present, circles, was_xy, was_ang, was_present, was_circles, side, nx, ny,
+                c_side, c_nx, c_ny, keep) -> None:
+    """Which robots keep their last readings ``keep[B·R]``: robots whose pose and presence
+    are bit for bit those of the last call, with no robot (present before or now) and no
+    circle that moved in the 3 × 3 cells round theirs, before or now. ``was_*`` (the last
+    call's inputs) are then brought up to date."""
+    n_worlds, n = present.shape
+    xb, ab, cb = xy.view(np.int64), ang.view(np.int64), circles.view(np.int64)
+    wxb, wab, wcb = was_xy.view(np.int64), was_ang.view(np.int64), was_circles.view(np.int64)
+    moved = np.empty(n, dtype=np.bool_)
+    for b in range(n_worlds):
+        dirty = np.zeros(nx * ny, dtype=np.bool_)
+        for i in range(n):
+            moved[i] = not (xb[b, i, 0] == wxb[b, i, 0] and xb[b, i, 1] == wxb[b, i, 1]
+                            and ab[b, i] == wab[b, i] and present[b, i] == was_present[b, i])
+            if moved[i]:
+                if present[b, i]:
+                    dirty[cell(xy[b, i, 1], side, ny) * nx + cell(xy[b, i, 0], side, nx)] = True
+                if was_present[b, i]:
+                    dirty[cell(was_xy[b, i, 1], side, ny) * nx + cell(was_xy[b, i, 0], side, nx)] = True
+        c_dirty = np.zeros(c_nx * c_ny, dtype=np.bool_)
+        for j in range(circles.shape[1]):
+            if not (cb[b, j, 0] == wcb[b, j, 0] and cb[b, j, 1] == wcb[b, j, 1]):
+                c_dirty[cell(circles[b, j, 1], c_side, c_ny) * c_nx
+                        + cell(circles[b, j, 0], c_side, c_nx)] = True
+                c_dirty[cell(was_circles[b, j, 1], c_side, c_ny) * c_nx
+                        + cell(was_circles[b, j, 0], c_side, c_nx)] = True
+        for i in range(n):
+            x, y = xy[b, i, 0], xy[b, i, 1]
+            keep[b * n + i] = (not moved[i] and calm(dirty, cell(x, side, nx), cell(y, side, ny), nx, ny)
+                               and calm(c_dirty, cell(x, c_side, c_nx), cell(y, c_side, c_ny), c_nx, c_ny))
+    was_xy[:] = xy
+    was_ang[:] = ang
+    was_present[:] = present
+    was_circles[:] = circles
+
+
+class ProximityCache:
+    """What :func:`cone_proximity` was last given and read, so that a robot round which nothing
+    moved (its pose, and every robot and circle near it before and now, bit for bit the same)
+    keeps its readings, the same answers, instead of having them computed again. A call whose
+    swarm, circles, arena or sensor differ from the last one's starts it afresh. One cache
+    serves one swarm (of more than a few dozen robots: smaller ones are read afresh)."""
+
+    def __init__(self) -> None:
+        self.key: tuple | None = None
+        self.xy = self.angle = self.present = self.circles = self.out = None
+        self.reused = 0
+        """Robot readings reused so far (not computed again)."""
+
+    def _keep(self, key: tuple, xy, angle, present, circles, grids) -> np.ndarray:
+        """The robots ``[B·R]`` that keep their readings (none on a fresh start)."""
+        keep = np.zeros(angle.size, dtype=np.bool_)
+        if key != self.key:
+            self.key = key
+            self.xy, self.angle, self.present = xy.copy(), angle.copy(), present.copy()
+            self.circles = circles.copy()
+            return keep
+        _still_rows(xy, angle, present, circles, self.xy, self.angle, self.present, self.circles,
+                    *grids, keep)
+        self.reused += int(keep.sum())
+        return keep
 
 
 _GRID_ABOVE = 32
@@ -184,7 +225,7 @@ def cone_proximity(pos: ArrayLike, angle: ArrayLike, radius: float, reach: float
                    arena: float | tuple[float, float], sectors: int = 8,
                    present: ArrayLike | None = None, circles: ArrayLike | None = None,
                    circle_radius: float = 0.0, reflectivity: float = 1.0,
-                   wall_inset: float = 0.0) -> np.ndarray:
+                   wall_inset: float = 0.0, cache: ProximityCache | None = None) -> np.ndarray:
     """Proximity readings ``[B, R, sectors]`` of disc robots (``pos [B, R, 2]``, ``angle
     [B, R]``, ``radius``) in the walled square ``[0, arena]²`` or, for ``arena = (width,
     height)``, the rectangle ``[0, width] × [0, height]``.
@@ -197,7 +238,10 @@ def cone_proximity(pos: ArrayLike, angle: ArrayLike, radius: float, reach: float
     or ``[K, 2]`` for all worlds) are round objects of ``circle_radius``; ``reflectivity``
     scales the range they are read at (``1 − d / (reflectivity · reach)``), so above 1 they
     read higher than a robot at the same gap and are seen farther off. Robots not
-    ``present`` (``[B, R]``, default all) are seen by nobody and read 0.
+    ``present`` (``[B, R]``, default all) are seen by nobody and read 0. With a ``cache``
+    (kept from call to call) the readings of robots round which nothing moved are reused, in
+    place: the answer is the same, read-only, and the cache's own, good until the next call
+    with that cache (copy it to keep it).
     """
     pos = np.ascontiguousarray(pos, dtype=np.float64)
     angle = np.ascontiguousarray(angle, dtype=np.float64)
@@ -228,17 +272,28 @@ def cone_proximity(pos: ArrayLike, angle: ArrayLike, radius: float, reach: float
         # a robot farther than 2·radius + reach reads nothing of another: cells that wide
         side = (2 * float(radius) + float(reach)) * (1 + 1e-9) + 1e-12
         nx, ny = math.floor(width / side) + 1, math.floor(height / side) + 1
-        start, members = _grid(pos, alive, side, nx, ny)
+        start, members = grid(pos, alive, side, nx, ny)
         # and a circle farther than radius + circle_radius + its reach reads nothing
         c_reach = float(radius) + float(circle_radius) + float(reflectivity) * float(reach)
         c_side = c_reach * (1 + 1e-9) + 1e-12
         c_nx, c_ny = math.floor(width / c_side) + 1, math.floor(height / c_side) + 1
-        c_start, c_members = _grid(circles, np.ones(circles.shape[:2], dtype=np.bool_), c_side,
+        c_start, c_members = grid(circles, np.ones(circles.shape[:2], dtype=np.bool_), c_side,
                                    c_nx, c_ny)
     else:
         start = members = c_start = c_members = np.zeros((1, 1), dtype=np.int64)
         c_side, c_nx, c_ny = 1.0, 0, 0
-    kernel(out, pos, angle, alive, float(radius), float(reach), sectors, walls, circles,
+    keep = np.zeros(angle.size, dtype=np.bool_)
+    if cache is not None and nx > 0:
+        key = (pos.shape, circles.shape, float(radius), float(reach), width, height, sectors,
+               float(circle_radius), float(reflectivity), float(wall_inset))
+        keep = cache._keep(key, pos, angle, alive, circles, (side, nx, ny, c_side, c_nx, c_ny))
+        if keep.any():
+            out = cache.out  # rewritten in place, but for the rows kept
+    kernel(out, keep, pos, angle, alive, float(radius), float(reach), sectors, walls, circles,
            float(circle_radius), float(reflectivity) * float(reach), side, nx, ny, start, members,
            c_side, c_nx, c_ny, c_start, c_members)
+    if cache is not None:
+        cache.out = out
+        out = out.view()
+        out.flags.writeable = False  # the cache's: the next call reads and rewrites it
     return out.reshape(*angle.shape, sectors)

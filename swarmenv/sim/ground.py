@@ -11,8 +11,8 @@ import numpy as np
 from swarmenv.sim.render import Polygon
 
 __all__ = ["FLOOR", "GROUND_NAMES", "GROUND_RGB", "HOLE", "LEFT_BAR", "PIPE", "REFLECTIVE",
-           "RIGHT_BAR", "SENSOR_BEARINGS", "GroundMap", "cell_of", "clip_to_disc", "code_at", "grid_arrays",
-           "on_strip"]
+           "RIGHT_BAR", "SENSOR_BEARINGS", "GroundMap", "SensorCache", "cell_of", "clip_to_disc", "code_at",
+           "grid_arrays", "on_strip"]
 
 FLOOR, HOLE, REFLECTIVE, LEFT_BAR, RIGHT_BAR, PIPE = range(6)
 GROUND_NAMES = ("floor", "hole", "reflective", "left-bar", "right-bar", "pipe")
@@ -128,16 +128,28 @@ def _paint_all(x, y, out, codes, rects, x0, y0, side, nx, ny, start, members, pi
 
 
 @numba.njit(cache=True, fastmath=False)
-def _sense_all(x, y, angle, reach, bearings, out, codes, rects, x0, y0, side, nx, ny, start, members,
-               pipe_a, pipe_b, pipe_radius, px0, py0, pside, pnx, pny, pstart, pmembers) -> None:
+def _sense_all(x, y, angle, reach, bearings, out, known, was_x, was_y, was_angle, codes, rects,
+               x0, y0, side, nx, ny, start, members, pipe_a, pipe_b, pipe_radius, px0, py0, pside,
+               pnx, pny, pstart, pmembers) -> int:
     """``out[j, s]``: the code under the point ``reach`` from robot j's centre at ``bearings[s]``
-    from its heading (``GroundMap.sensors``)."""
+    from its heading (``GroundMap.sensors``). With ``known``, a robot whose pose is bit for bit
+    its last one (``was_*``) keeps the codes ``out[j]`` holds; ``was_*`` are then brought up to
+    date. Returns how many robots kept theirs."""
+    xb, yb, ab = x.view(np.int64), y.view(np.int64), angle.view(np.int64)
+    wxb, wyb, wab = was_x.view(np.int64), was_y.view(np.int64), was_angle.view(np.int64)
+    kept = 0
     for j in range(x.shape[0]):
+        if known and xb[j] == wxb[j] and yb[j] == wyb[j] and ab[j] == wab[j]:
+            kept += 1
+            continue
         for s in range(bearings.shape[0]):
             at = angle[j] + bearings[s]
             out[j, s] = code_at(x[j] + reach * math.cos(at), y[j] + reach * math.sin(at), codes, rects,
                                 x0, y0, side, nx, ny, start, members, pipe_a, pipe_b, pipe_radius,
                                 px0, py0, pside, pnx, pny, pstart, pmembers)
+    if known:
+        was_x[:], was_y[:], was_angle[:] = x, y, angle
+    return kept
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -183,6 +195,18 @@ class _Grid:
 
     def args(self) -> tuple:
         return self.x0, self.y0, self.side, self.nx, self.ny, self.start, self.members
+
+
+class SensorCache:
+    """The ground codes :meth:`GroundMap.sensors` last read under each robot, kept while its
+    pose is bit for bit unchanged: they depend on nothing else (the ground does not change).
+    One cache serves one map and one swarm; another swarm size or reach starts it afresh."""
+
+    def __init__(self) -> None:
+        self.key: tuple | None = None
+        self.x = self.y = self.angle = self.out = None
+        self.reused = 0
+        """Robot readings reused so far (not computed again)."""
 
 
 class GroundMap:
@@ -298,19 +322,32 @@ class GroundMap:
                 reach, flat, self.holes, *grid.args())
         return flat.reshape(out.shape)
 
-    def sensors(self, pos: np.ndarray, angle: np.ndarray, reach: float) -> np.ndarray:
+    def sensors(self, pos: np.ndarray, angle: np.ndarray, reach: float,
+                cache: SensorCache | None = None) -> np.ndarray:
         """The four ground sensors of robots at ``pos[..., 2]`` heading ``angle[...]``:
         codes ``int8[..., 4]`` under the points ``reach`` metres from each centre to the
-        front, back, left and right (``SENSOR_BEARINGS``)."""
+        front, back, left and right (``SENSOR_BEARINGS``). With a ``cache`` (kept from call to
+        call, over this map) robots whose pose is unchanged keep their codes, in place: the
+        same answer, read-only, and the cache's own, good until the next call with it."""
         p = np.asarray(pos, dtype=np.float64)
         a = np.asarray(angle, dtype=np.float64)
         if p.shape != (*a.shape, 2):
             raise ValueError(f"pos must be [..., 2] and angle [...], got {p.shape} and {a.shape}")
-        out = np.empty((a.size, len(SENSOR_BEARINGS)), dtype=np.int8)
-        _sense_all(np.ascontiguousarray(p[..., 0]).reshape(-1), np.ascontiguousarray(p[..., 1]).reshape(-1),
-                   np.ascontiguousarray(a).reshape(-1), float(reach), np.array(SENSOR_BEARINGS), out,
-                   *self.grid_args())
-        return out.reshape(*a.shape, len(SENSOR_BEARINGS))
+        x, y = np.ascontiguousarray(p[..., 0]).reshape(-1), np.ascontiguousarray(p[..., 1]).reshape(-1)
+        a = np.ascontiguousarray(a).reshape(-1)
+        known = cache is not None and cache.key == (a.size, float(reach))
+        if cache is not None and not known:
+            cache.key, cache.x, cache.y, cache.angle = (a.size, float(reach)), x.copy(), y.copy(), a.copy()
+            cache.out = np.empty((a.size, len(SENSOR_BEARINGS)), dtype=np.int8)
+        out = cache.out if cache is not None else np.empty((a.size, len(SENSOR_BEARINGS)), dtype=np.int8)
+        was = (cache.x, cache.y, cache.angle) if known else (x, y, a)
+        kept = _sense_all(x, y, a, float(reach), np.array(SENSOR_BEARINGS), out, known, *was,
+                          *self.grid_args())
+        if cache is not None:
+            cache.reused += kept
+            out = out.view()
+            out.flags.writeable = False  # the cache's: the next call reads and rewrites it
+        return out.reshape(*p.shape[:-1], len(SENSOR_BEARINGS))
 
     def hole_edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The holes' sides as segments: starts ``[4H, 2]``, ends ``[4H, 2]`` and outward

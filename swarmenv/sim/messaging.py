@@ -28,7 +28,13 @@ class Links:
         self._progress: dict[tuple[int, int], float] = {}
         self.inbox: list[deque[tuple[int, int]]] = [deque() for _ in range(n)]
         """Per robot, the (sender, symbol) pairs received and not yet read."""
+        self._filled: set[int] = set()  # the robots whose inbox may hold something
         self.bits_sent = 0
+
+    @property
+    def busy(self) -> bool:
+        """Whether any symbol is queued or on its way (else :meth:`step` has nothing to do)."""
+        return bool(self._queues)
 
     def send(self, src: int, dst: int, symbols: Sequence[int]) -> None:
         """Queue ``symbols`` from ``src`` to ``dst``."""
@@ -52,9 +58,10 @@ class Links:
 
     def drain(self) -> list[tuple[int, int, int]]:
         """Everything received since the last call, by anyone, as (sender, receiver, symbol)."""
-        out = [(src, dst, sym) for dst, box in enumerate(self.inbox) for src, sym in box]
-        for box in self.inbox:
-            box.clear()
+        out = [(src, dst, sym) for dst in sorted(self._filled) for src, sym in self.inbox[dst]]
+        for dst in self._filled:
+            self.inbox[dst].clear()
+        self._filled.clear()
         return out
 
     def receive(self, dst: int) -> list[tuple[int, int]]:
@@ -66,6 +73,8 @@ class Links:
     def step(self, dt: float, connected: Iterable[tuple[int, int]]) -> int:
         """Advance every link by ``dt`` seconds; ``connected`` holds the connected pairs
         (either order). Returns the number of symbols delivered."""
+        if not self._queues:
+            return 0  # nothing on its way
         pairs = {frozenset(p) for p in connected}
         delivered = 0
         for key in list(self._queues):
@@ -91,4 +100,5 @@ class Links:
 
     def _deliver(self, key: tuple[int, int], symbol: int) -> None:
         self.inbox[key[1]].append((key[0], symbol))
+        self._filled.add(key[1])
         self.bits_sent += self.symbol_bits

@@ -59,6 +59,9 @@ class World:
         self.controls: list[pymunk.Body] = []
         self.drives: list[tuple[pymunk.PivotJoint, pymunk.GearJoint]] = []
         self.blocks: list[pymunk.Body] = []
+        self._joints: set[pymunk.Constraint] = set()
+        """The constraints this world added to its space and has not removed (a set of its own:
+        ``Space.constraints`` builds a list of thousands on every call)."""
 
     def add_robot(self, spec: RobotSpec, position: tuple[float, float] | None = None,
                   angle: float | None = None) -> int:
@@ -85,6 +88,7 @@ class World:
         gear.max_force = spec.max_force * spec.wheel_base / 2
         self.control_space.add(control)
         self.space.add(body, shape, pivot, gear)
+        self._joints.update((pivot, gear))
         self.robots.append(body)
         self.controls.append(control)
         self.drives.append((pivot, gear))
@@ -123,6 +127,7 @@ class World:
         gear.max_bias = 0.0
         gear.max_force = friction_torque
         self.space.add(body, shape, pivot, gear)
+        self._joints.update((pivot, gear))
         self.blocks.append(body)
         return len(self.blocks) - 1
 
@@ -146,20 +151,14 @@ class World:
         body = self.robots[index]
         for shape in body.shapes:
             shape.sensor = True
-        present = set(self.space.constraints)
-        for joint in self.drives[index]:
-            if joint in present:
-                self.space.remove(joint)
+        self._remove(self.drives[index])
         body.velocity = (0.0, 0.0)
         body.angular_velocity = 0.0
 
     def freeze_block(self, index: int, position: tuple[float, float], angle: float) -> None:
         """Make a block static at the given pose (it never moves again)."""
         body = self.blocks[index]
-        present = set(self.space.constraints)
-        for joint in body.constraints:
-            if joint in present:  # robots' grips may have been removed already
-                self.space.remove(joint)
+        self._remove(body.constraints)  # robots' grips may have been removed already
         body.body_type = pymunk.Body.STATIC
         body.position = position
         body.angle = angle
@@ -182,13 +181,18 @@ class World:
             gear.collide_bodies = False
             joints = (pivot, gear)
         self.space.add(*joints)
+        self._joints.update(joints)
         return joints
 
     def unpin(self, joints: tuple[pymunk.Constraint, ...]) -> None:
         """Remove joints made by :meth:`pin` (those already gone are skipped)."""
-        present = set(self.space.constraints)
-        for joint in joints:
-            if joint in present:
+        self._remove(joints)
+
+    def _remove(self, joints) -> None:
+        """Remove those of ``joints`` that are still in the space."""
+        for joint in list(joints):
+            if joint in self._joints:
+                self._joints.discard(joint)
                 self.space.remove(joint)
 
     def step(self, dt: float, substeps: int = 1) -> None:

@@ -4,11 +4,11 @@ On the terrain, nearly every robot-step is a robot in the middle of ``Phototaxis
 or in an entity), ``RandomWalk()``, ``Connect()``, ``Retreat()`` (timed or not), or waiting in
 ``OpenConnSlot()`` / ``ReceiveRuleID()``. :func:`kernel_steps` runs those steps for all robots
 at once, with the arithmetic of :mod:`swarmenv.swarmorph.on_terrain` and of the interpreter
-(``_free``, ``_edge``, ``_entity``, ``_approach``, ...) written again as a numba kernel,
+(``_free``, ``_edge``, ``_object``, ``_entity``, ``_approach``, ...) written again as a numba kernel,
 operation for operation, so the bits are the same. Random numbers come from each robot's own
 stream (:func:`uniform`), which both sides draw from alike. A robot whose step would do
-anything else (end its statement, set a flag, meet an object, give way to a crowd, take a
-symbol) is left untouched and marked for the Python interpreter, which then runs its whole step.
+anything else (end its statement, set a flag, give way to a crowd, take a symbol) is left
+untouched and marked for the Python interpreter, which then runs its whole step.
 ``tests/test_swarmorph_fast.py`` checks that runs with and without the kernel emit the same
 actions, bit for bit, and that random robots in every state the kernel takes step alike.
 """
@@ -40,7 +40,9 @@ GO, EDGE, OBJECT, WAIT, ENTITY, HOLE_MODE, GIVEWAY = (
     S.MODES.index(m) for m in ("go", "edge", "object", "wait", "entity", "hole", "giveway"))
 P_TURN, P_SEEK, P_MEASURE, P_BACK, P_FACE, P_AWAY, P_REST = (
     S.PHASES.index(p) for p in ("turn", "seek", "measure", "back", "face", "away", "rest"))
+P_LEFT, P_RIGHT, P_CENTRE, P_OUT, P_IN = (S.PHASES.index(p) for p in ("left", "right", "centre", "out", "in"))
 HOLE_FLAG = S.WAIT_FLAGS.index("hole-detected")
+OBJECT_FLAG = S.WAIT_FLAGS.index("object-detected")
 CUE_FLAG = (S.WAIT_FLAGS.index("left-bridge-cue-detected"),
             S.WAIT_FLAGS.index("right-bridge-cue-detected"))
 
@@ -48,7 +50,8 @@ CUE_FLAG = (S.WAIT_FLAGS.index("left-bridge-cue-detected"),
 (K_DT, K_MAX_SPEED, K_WHEEL_BASE, K_CRUISE, K_EDGE_SPEED, K_EDGE_TILT, K_BAR_EXIT, K_SENSOR_REACH,
  K_PAIR_SHIFT, K_FACE_TOL, K_TURN_RATE, K_BESIDE, K_YIELD_RANGE, K_YIELD_TIME, K_BLOCKED,
  K_OBJECT_AT, K_ENTITY_LIMIT, K_JAM_TIME, K_JAM_DECAY, K_CONNECT_PATIENCE, K_WAIT, K_RADIUS, K_STAND,
- K_NEAR, K_REACH, K_TIP, K_PARENT_REACH, K_RETREAT_LIMIT, K_HOLD_PATIENCE) = range(29)
+ K_NEAR, K_REACH, K_TIP, K_PARENT_REACH, K_RETREAT_LIMIT, K_HOLD_PATIENCE, K_SCAN_SPEED, K_SCAN_REACH,
+ K_OBJECT_APPROACH, K_OBJECT_IGNORE, K_HELPER_RANGE) = range(34)
 
 
 def params(dt: float, bot, behaviour, object_at: int, wait: float) -> np.ndarray:
@@ -63,7 +66,8 @@ def params(dt: float, bot, behaviour, object_at: int, wait: float) -> np.ndarray
                      p.beside_range, p.yield_range, p.yield_time, p.blocked, object_at,
                      p.entity_limit, p.jam_time, p.jam_decay, p.connect_patience, wait, bot.radius,
                      stand, near, reach, bot.radius + bot.grip_reach, p.parent_reach, p.retreat_limit,
-                     p.hold_patience])
+                     p.hold_patience, p.scan_speed, p.scan_reach, p.object_approach, p.object_ignore,
+                     p.helper_range])
 
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)  # splitmix64's increment and mixers
@@ -371,23 +375,24 @@ def _free(o, g, walk: bool, cam, f, n, leds, ground, act, k) -> bool:
             return _task(HOLE_FLAG, cam, f, n, k)
         return True
     if mode == OBJECT:
-        return False
+        return _object(o, cam, f, n, act, k)
     if mode == GIVEWAY:
         return _give_way(o, light, f, n, act, k)
     if mode == EDGE:
         return _edge(o, g, light, cam, f, n, act, k)
     if _paused(cam, f, k):
         return True
-    return _go(o, g, walk, light, band, f, n, act, k)
+    return _go(o, g, walk, light, band, cam, f, n, act, k)
 
 
 @numba.njit(cache=True)
-def _go(o, g, walk: bool, light: float, band: bool, f, n, act, k) -> bool:
+def _go(o, g, walk: bool, light: float, band: bool, cam, f, n, act, k) -> bool:
     """``_free`` in mode go, past the pause: objects, bar codes, holes, then wandering."""
     obj_at = int(k[K_OBJECT_AT])
     shiny = _any_shiny(g)
     if o[obj_at] > 0 and not shiny and f[S.W_IGNORE] <= 0 and f[S.SHY] <= 0:
-        return False  # an object ahead: placing itself behind it is Python's
+        n[S.W_MODE], n[S.W_PHASE] = OBJECT, P_FACE  # an object ahead: behind it, facing the light
+        return _object(o, cam, f, n, act, k)
     if _is_bar(g[0]) or _is_bar(g[1]) or _is_bar(g[2]) or _is_bar(g[3]):
         if walk:
             return False
@@ -463,6 +468,58 @@ def _wander(o, g, phototaxis: bool, f, n, act, k) -> bool:
         f[S.TURN] = _uniform(n, -2.0, 2.0)
     f[S.LEG] -= dt
     _wheels(act, k[K_CRUISE], 0.0, k)
+    return True
+
+
+@numba.njit(cache=True)
+def _object(o, cam, f, n, act, k) -> bool:
+    """``OnTerrain._object``: face the light, scan sideways across the object, centre behind
+    it, back out to where it stops being ahead, then in to the shovel's place; False where the
+    object is met (the behaviour ends)."""
+    ahead = o[int(k[K_OBJECT_AT])] > 0
+    speed = k[K_SCAN_SPEED]
+    phase = n[S.W_PHASE]
+    if phase == P_FACE:
+        if _turn_to(act, math.atan2(o[5], o[4]), k):
+            if not ahead:
+                return _give_up(f, n, k)
+            n[S.W_PHASE], f[S.W_DIST] = P_LEFT, 0.0
+        return True
+    if f[S.W_DIST] > (2 * k[K_SCAN_REACH] if phase == P_RIGHT else k[K_SCAN_REACH]):
+        return _give_up(f, n, k)
+    f[S.W_DIST] += speed * k[K_DT]
+    if phase == P_LEFT:  # sideways until the object is no longer ahead
+        if not ahead:
+            n[S.W_PHASE], f[S.W_DIST], f[S.W_SEEN] = P_RIGHT, 0.0, 0.0
+        _glide(act, speed, math.pi / 2, k)
+    elif phase == P_RIGHT:  # ... and the other way until it is no longer ahead again
+        f[S.W_SEEN] = max(f[S.W_SEEN], 1.0 if ahead else 0.0)
+        if f[S.W_SEEN] and not ahead:
+            n[S.W_PHASE], f[S.W_GOAL], f[S.W_DIST] = P_CENTRE, f[S.W_DIST] / 2, 0.0
+        _glide(act, speed, -math.pi / 2, k)
+    elif phase == P_CENTRE:
+        if f[S.W_DIST] >= f[S.W_GOAL]:
+            n[S.W_PHASE], f[S.W_DIST] = P_OUT, 0.0
+        _glide(act, speed, math.pi / 2, k)
+    elif phase == P_OUT:  # back to where it just stops being ahead
+        if not ahead:
+            n[S.W_PHASE], f[S.W_DIST] = P_IN, 0.0
+        _glide(act, -speed, 0.0, k)
+    elif f[S.W_DIST] >= k[K_OBJECT_APPROACH]:  # in, at the shovel's place
+        _still(act)
+        for j in range(cam.shape[0]):  # OnTerrain._helper_in_view: a free robot to grow it with
+            if cam[j, 0] > 0 and cam[j, 3] == BLUE and cam[j, 1] <= k[K_HELPER_RANGE]:
+                return _task(OBJECT_FLAG, cam, f, n, k)
+        return _give_up(f, n, k)  # nobody in view: search on
+    else:
+        _glide(act, speed, 0.0, k)
+    return True
+
+
+@numba.njit(cache=True, inline="always")
+def _give_up(f, n, k) -> bool:
+    """``OnTerrain._give_up``: back to the walk, ignoring objects for a while."""
+    n[S.W_MODE], n[S.W_PHASE], f[S.W_IGNORE] = GO, 0, k[K_OBJECT_IGNORE]
     return True
 
 

@@ -138,6 +138,7 @@ class ScriptController:
         if self.terrain is not None:
             self._kernel = fast.params(config.dt, config.bot, self.terrain.p, self.terrain.obj, wait)
         self.robots: list[list[RobotView]] | None = None
+        self._obs64: np.ndarray | None = None
 
     def reset(self, n_worlds: int) -> None:
         """Every robot starts its script anew."""
@@ -172,8 +173,12 @@ class ScriptController:
                              f"{self.config.obs_size}")
         if self.terrain is not None:
             # in double precision, as the compiled steps compute: a float32 row would make the
-            # Python steps' geometry float32 (NumPy's promotion), 1e-7 apart from theirs
-            obs = np.ascontiguousarray(obs, dtype=np.float64)
+            # Python steps' geometry float32 (NumPy's promotion), 1e-7 apart from theirs (into
+            # a buffer of our own: a fresh one each step costs the page faults of a megabyte)
+            if self._obs64 is None or self._obs64.shape != obs.shape:
+                self._obs64 = np.empty(obs.shape)
+            np.copyto(self._obs64, obs)
+            obs = self._obs64
         out = np.zeros((*obs.shape[:2], self.action_size))
         out[..., 11:13] = -1.0
         if self.terrain is not None and self.compiled:

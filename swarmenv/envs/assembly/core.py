@@ -9,8 +9,8 @@ import numpy as np
 import pymunk
 
 from swarmenv.envs.assembly.config import SBotSwarmConfig
-from swarmenv.sensing.camera import camera
-from swarmenv.sensing.proximity import cone_proximity
+from swarmenv.sensing.camera import CameraCache, camera
+from swarmenv.sensing.proximity import ProximityCache, cone_proximity
 from swarmenv.sim.batch import WorldBatch, building
 from swarmenv.sim.drive import wheel_velocities
 from swarmenv.sim.messaging import Links
@@ -81,6 +81,8 @@ class AssemblyCore:
         self.io.place(xy, ang, objects, np.zeros(objects.shape[:2]))
         self.received = np.zeros((self.n_worlds, self.n_robots, 2))
         self.t = 0
+        self._camera = CameraCache()  # readings of robots round which nothing moved, kept
+        self._near = ProximityCache()
         self._pull()
         self._reset_state()
         return self.observe()
@@ -187,7 +189,8 @@ class AssemblyCore:
                 links.send(int(i), int(newest[i]), [int(to_child[b, i])])
             for i in np.nonzero((to_parent[b] >= 0) & (bots.gripping >= 0))[0]:
                 links.send(int(i), int(bots.gripping[i]), [int(to_parent[b, i])])
-            links.step(cfg.dt, bots.pairs())
+            if links.busy:
+                links.step(cfg.dt, bots.pairs())
             for sender, receiver, symbol in links.drain():
                 channel = 0 if sender == bots.gripping[receiver] else 1
                 self.received[b, receiver, channel] = symbol + 1
@@ -223,7 +226,7 @@ class AssemblyCore:
         """The 8 proximity cones ``[B, R, 8]``: other robots and the square arena's walls."""
         cfg = self.config
         return cone_proximity(self.pos, self.angle, cfg.bot.radius, cfg.proximity_range, cfg.arena,
-                              wall_inset=self.worlds[0].wall_thickness)
+                              wall_inset=self.worlds[0].wall_thickness, cache=self._near)
 
     def _parts(self) -> list[np.ndarray]:
         """The observation's parts ``[B, R, ...]``, in order (see :meth:`observe`)."""
@@ -235,7 +238,7 @@ class AssemblyCore:
                                          cfg.camera_view, cfg.camera_seen, cfg.camera_noise, rng)
                                   for b, rng in enumerate(self.rngs)])
         else:
-            cam = camera(self.pos, self.angle, leds, r, cfg.camera_view, cfg.camera_seen)
+            cam = camera(self.pos, self.angle, leds, r, cfg.camera_view, cfg.camera_seen, cache=self._camera)
         grip = np.stack([np.stack([bots.gripping >= 0, bots.gripped_by()], -1) for bots in self.bots])
         pending = np.array([links.pending_counts() for links in self.links])
         return [self._ground(), self._light(), self._proximity(), cam.reshape(*cam.shape[:2], -1),

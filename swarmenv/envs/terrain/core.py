@@ -10,6 +10,7 @@ from swarmenv.envs.terrain.config import TerrainEnvConfig
 from swarmenv.sensing.ahead import objects_ahead
 from swarmenv.sensing.proximity import cone_proximity
 from swarmenv.sim.batch import WorldBatch
+from swarmenv.sim.ground import SensorCache
 from swarmenv.sim.support import Falls
 from swarmenv.sim.terrain import build_terrain, light_bearing, make_world
 from swarmenv.sim.world import World
@@ -87,6 +88,7 @@ class TerrainCore(AssemblyCore):
 
     def _reset_state(self) -> None:
         self.falls = Falls(self.bots, self.terrain.ground, self.config.foot)
+        self._under = SensorCache()  # the ground codes of robots that have not moved, kept
         self.object_start = self.objects.copy()
         self.pushed = np.zeros((self.n_worlds, self.n_objects), dtype=bool)
         self.pushed_at = np.full((self.n_worlds, self.n_objects), np.nan)
@@ -117,7 +119,8 @@ class TerrainCore(AssemblyCore):
 
     def _ground(self) -> np.ndarray:
         """Ground codes ``[B, R, 4]`` under the front, back, left and right sensors."""
-        return self.terrain.ground.sensors(self.pos, self.angle, self.config.terrain.ground_reach)
+        return self.terrain.ground.sensors(self.pos, self.angle, self.config.terrain.ground_reach,
+                                           cache=self._under)
 
     def _light(self) -> np.ndarray:
         bearing = light_bearing(self.pos, self.angle, self.terrain.light_for(self.pos))
@@ -130,7 +133,7 @@ class TerrainCore(AssemblyCore):
                               (cfg.terrain.length, cfg.terrain.width), present=~self.falls.fallen,
                               circles=self.objects, circle_radius=cfg.terrain.object_diameter / 2,
                               reflectivity=cfg.object_reflectivity,
-                              wall_inset=self.worlds[0].wall_thickness)
+                              wall_inset=self.worlds[0].wall_thickness, cache=self._near)
 
     def object_ahead(self) -> np.ndarray:
         """Whether an object is detected ahead ``[B, R]``: its rim within ``object_range`` of
