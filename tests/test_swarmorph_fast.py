@@ -115,6 +115,7 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     scan = np.random.default_rng(15)  # (its own draws: the others' set-up stays as it was)
     scan_phases = [S.PHASES.index(p) for p in ("face", "left", "right", "centre", "out", "in")]
     st.ints[0, placing, S.W_PHASE] = scan.choice(scan_phases, placing.sum())
+    st.floats[..., S.W_BUMPS] = scan.choice([0.0, 1.0], (1, n))  # once turned back: next, it gives way
     st.ints[..., S.W_CODE] = rng.choice([LEFT_BAR, RIGHT_BAR], (1, n))
     st.ints[..., S.W_FLAG] = rng.integers(1, len(S.WAIT_FLAGS), (1, n))
     for field in (S.FRESH, S.W_OVER_HOLE, S.W_SET_OFF, S.W_ARMED, S.GRIPPER):
@@ -200,6 +201,15 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
         sector = round(np.angle(-np.exp(1j * light[0, i])) / (np.pi / 4)) % 8
         obs[0, i, 6:14] = 0.0
         obs[0, i, [6 + sector, 6 + (sector + 2) % 8]] = 0.9
+    held = np.nonzero((np.arange(n) % 6 == 0) & (np.arange(n) % 13 != 0))[0][:12]
+    # Phototaxis() held up by a robot in front for about jam_time: half of them give way
+    st.ints[0, held, S.W_MODE], st.floats[0, held, S.W_JAM] = S.MODES.index("go"), 14.95
+    st.floats[0, held, S.W_CALM], st.floats[0, held, S.W_IGNORE] = 1.0, 1.0
+    st.ground[0, held] = False
+    obs[0, held, 0:4], obs[0, held, 6:14], obs[0, held, 19 + 4 * k] = 0.0, 0.0, 0.0
+    obs[0, held, 6] = 0.9
+    cam[0, held] = 0.0
+    cam[0, held[::2], 0] = 1.0, 0.2, 0.1, 3.0  # a blue LED 0.2 m ahead: a robot
     before = {a: getattr(st, a).copy() for a in ("floats", "ints", "leds", "ground")}
     fast = np.zeros((1, n, 14))
     fast[..., 11:13] = -1.0
@@ -227,6 +237,9 @@ def test_the_kernel_steps_random_robots_as_python_does_or_leaves_them_untouched(
     entity = np.zeros(n, dtype=bool)
     entity[e] = (obs[0, e, grip] > 0) | (obs[0, e, grip + 1] > 0)
     assert handled[entity].mean() > 0.1 and not handled[entity].all()
+    gave_way = handled & (after["ints"][0, :, S.W_MODE] == S.MODES.index("giveway"))
+    for m in ("edge", "go"):  # robots ahead along the edge, or holding it up: it gives way (draws)
+        assert (gave_way & (mode == S.MODES.index(m))).any(), m
     for p in scan_phases:  # placing itself behind an object, every step of it
         assert handled[placing & (before["ints"][0, :, S.W_PHASE] == p)].any(), S.PHASES[p]
     assert not handled[placing].all()  # ... and the object met, its flag set: Python's

@@ -293,3 +293,34 @@ def test_the_rim_cache_gives_the_depths_of_tracing_every_footprint_again():
     assert (again > 0).all() and (again < 0.8 * traced[0]).all()  # the moved ones only
     with pytest.raises(ValueError, match="beyond this cache"):
         support_depth(pos, entity_labels(gripping, alive), t.ground, FOOT, RimCache(3, FOOT.directions))
+
+
+def test_entities_as_they_stood_are_not_checked_again_and_the_falls_are_the_same():
+    """As in :class:`Falls`, step after step: robots near the holes and pipes move or stand,
+    grips open and close (entities split and merge), the fallen leave play. Skipping the
+    entities that are as they stood at the last check gives the falls of checking them all."""
+    from swarmenv.sim.support import StoodStill
+
+    t = build_terrain()
+    rng = np.random.default_rng(9)
+    b, r = 2, 90
+    pos = np.stack([rng.uniform(1.5, 4.6, (b, r)), rng.uniform(0.1, 1.9, (b, r))], -1)
+    gripping = np.where(rng.random((b, r)) < 0.4, (np.arange(r) + 1) % r, -1)
+    alive = np.ones((b, r), dtype=bool)
+    still, skipped, fell = StoodStill(), 0, 0
+    for _ in range(30):
+        labels = entity_labels(gripping, alive).ravel()
+        want = unsupported(pos, gripping, alive, t.ground, FOOT)
+        before = None if still.labels is None else (still.labels.copy(), still.bits.copy())
+        got = unsupported(pos, gripping, alive, t.ground, FOOT, still=still)
+        np.testing.assert_array_equal(got, want)
+        if before is not None:
+            same = (labels == before[0]) & (pos.reshape(-1, 2).view(np.int64) == before[1]).all(1)
+            skipped += int(same.sum())
+        fell += int(got.sum())
+        alive &= ~got
+        moving = rng.random((b, r)) < 0.15
+        pos = pos + moving[..., None] * rng.normal(0.0, 0.03, (b, r, 2))
+        flip = rng.random((b, r)) < 0.05  # a grip opens, or closes on the next robot
+        gripping = np.where(flip, np.where(gripping >= 0, -1, (np.arange(r) + 1) % r), gripping)
+    assert skipped > 0.3 * 30 * b * r and fell >= 10

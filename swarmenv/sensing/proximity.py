@@ -38,6 +38,17 @@ def _fold(out, row, entry, width, half_w, sectors, ray_x, ray_y, geom, px, py, g
 
 
 @numba.njit(cache=True, fastmath=False, inline="always")
+def _rays(ray_x, ray_y, heading, sectors, w, half_w) -> None:
+    """The world directions of the cones' boundary rays, unless already computed (``ray_x[0]``
+    NaN: not yet)."""
+    if ray_x[0] == ray_x[0]:
+        return
+    for s in range(sectors):
+        ray_x[s] = math.cos(heading + s * w - half_w)
+        ray_y[s] = math.sin(heading + s * w - half_w)
+
+
+@numba.njit(cache=True, fastmath=False, inline="always")
 def _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading, cx, cy, rc, rr,
            radius) -> None:
     """Fold a disc of radius ``rc`` at (cx, cy), read up to ``rr``, into robot ``row``'s readings."""
@@ -49,6 +60,7 @@ def _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading, c
     if dc <= rc:  # the centre inside it: touching all round
         out[row, :] = 1.0
         return
+    _rays(ray_x, ray_y, heading, sectors, w, half_w)
     _fold(out, row, entry, w, half_w, sectors, ray_x, ray_y, _GEOM_CIRCLE, px, py, cx, cy, rc,
           dc - rc, math.atan2(my, mx) - heading, radius, rr)
 
@@ -87,9 +99,7 @@ def _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, c
     ray_x = np.empty(sectors)
     ray_y = np.empty(sectors)
     entry = np.empty(sectors)
-    for s in range(sectors):
-        ray_x[s] = math.cos(heading + s * w - half_w)
-        ray_y[s] = math.sin(heading + s * w - half_w)
+    ray_x[0] = np.nan  # the rays, once something is within reach (for a robot with nothing near: never)
     n_circles = circles.shape[1]
     if nx > 0:  # the robots of the 3 × 3 cells round mine; farther ones are out of reach
         _fold_cells(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading, xy[b], i,
@@ -116,6 +126,7 @@ def _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, c
         if gap <= 0.0:
             out[row, :] = 1.0
             continue
+        _rays(ray_x, ray_y, heading, sectors, w, half_w)
         _fold(out, row, entry, w, half_w, sectors, ray_x, ray_y, _GEOM_HALFPLANE, px, py,
               wx, wy, gap, gap, math.atan2(wy, wx) - heading, radius, reach)
 

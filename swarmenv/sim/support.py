@@ -14,6 +14,7 @@ are carried between the two lines.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -31,7 +32,7 @@ from swarmenv.sim.ground import (
 )
 from swarmenv.sim.sbot import SBots
 
-__all__ = ["Falls", "FootSpec", "RimCache", "entity_labels", "support_depth", "unsupported"]
+__all__ = ["Falls", "FootSpec", "RimCache", "StoodStill", "entity_labels", "support_depth", "unsupported"]
 
 
 @dataclass(frozen=True)
@@ -340,6 +341,15 @@ class RimCache:
         return self.val[rows], self.ext[rows]
 
 
+@functools.cache
+def _directions(n: int) -> np.ndarray:
+    """Unit vectors ``[n, 2]`` at angles 2πk/n, in which a support's outline is traced."""
+    k = np.arange(n)
+    u = np.ascontiguousarray(np.stack([np.cos(2 * np.pi * k / n), np.sin(2 * np.pi * k / n)], -1))
+    u.flags.writeable = False
+    return u
+
+
 def support_depth(pos: np.ndarray, labels: np.ndarray, ground: GroundMap,
                   foot: FootSpec = FootSpec(), cache: RimCache | None = None) -> np.ndarray:
     """How far ``[B, R]`` each robot's entity has its centre of mass inside its support
@@ -357,14 +367,13 @@ def support_depth(pos: np.ndarray, labels: np.ndarray, ground: GroundMap,
     if not len(idx):
         return out.reshape(labels.shape)
     p = flat[idx]
-    _, ent = np.unique(lab[idx], return_inverse=True)
+    seen = np.zeros(lab.size, dtype=bool)  # labels are flat indices: rank them without a sort
+    seen[lab[idx]] = True
+    ent = (np.cumsum(seen) - 1)[lab[idx]]  # np.unique's inverse: each label's rank
     n_ent = int(ent.max()) + 1
     count, com = _centres_of_mass(p, ent, n_ent)
-    k = np.arange(foot.directions)
-    u = np.stack([np.cos(2 * np.pi * k / foot.directions),
-                  np.sin(2 * np.pi * k / foot.directions)], -1)           # [D, 2]
+    u = _directions(foot.directions)                                     # [D, 2]
     ext, val = np.empty((len(p), len(u), 2)), np.empty((len(p), len(u)))
-    u = np.ascontiguousarray(u)
     _rim_extremes(p, u, foot.radius, ext, val)                           # [n, D, 2], [n, D]
     near = ground.near_hole(p, foot.radius)
     if near.any():
@@ -382,7 +391,7 @@ def support_depth(pos: np.ndarray, labels: np.ndarray, ground: GroundMap,
         val[near], ext[near] = (trace(centre) if cache is None
                                 else cache.extremes(idx[near], centre, nearest_only, trace))
     order = np.argsort(ent, kind="stable")
-    starts = np.r_[0, np.cumsum(count)[:-1]]
+    starts = np.concatenate(([0], np.cumsum(count)[:-1]))
     depth = np.empty(n_ent)
     _hull_depths(order, starts, count, val, ext, com, depth)
     out[idx] = depth[ent]
@@ -410,18 +419,49 @@ def _on_whole_discs(p: np.ndarray, lab: np.ndarray, n_labels: int, ground: Groun
     return (~touched & (depth > foot.margin + 1e-6))[lab]
 
 
+class StoodStill:
+    """Which entities are as they were at the last check (:meth:`steady`): none of their robots
+    moved (bit for bit), none joined or left. Support depends on nothing else (the ground does
+    not change), and every entity that did not stand then fell, so these stand again: nothing
+    to trace. Call it at every check of one swarm, or its memory is stale."""
+
+    def __init__(self) -> None:
+        self.labels: np.ndarray | None = None
+        self.bits: np.ndarray | None = None
+
+    def steady(self, pos: np.ndarray, labels: np.ndarray) -> np.ndarray:
+        """Robots ``[n]`` (centres ``pos[n, 2]``, flat entity labels ``labels[n]``, −1 for
+        robots out of play) whose entity is the one that stood at the last call."""
+        bits = np.ascontiguousarray(pos, dtype=np.float64).view(np.int64)
+        if self.labels is None or self.labels.shape != labels.shape:
+            out = np.zeros(labels.shape, dtype=bool)
+        else:
+            changed = (labels != self.labels) | (bits != self.bits).any(1)
+            dirty = np.zeros(labels.size + 1, dtype=bool)  # label −1 marks the spare last slot
+            dirty[labels[changed]] = True
+            dirty[self.labels[changed]] = True  # an entity a robot left
+            out = (labels >= 0) & ~dirty[labels]
+        self.labels, self.bits = labels.copy(), bits.copy()
+        return out
+
+
 def unsupported(pos: np.ndarray, gripping: np.ndarray, alive: np.ndarray, ground: GroundMap,
-                foot: FootSpec = FootSpec(), cache: RimCache | None = None) -> np.ndarray:
+                foot: FootSpec = FootSpec(), cache: RimCache | None = None,
+                still: StoodStill | None = None) -> np.ndarray:
     """Which live robots ``[B, R]`` belong to an entity that does not stand (see module);
-    ``cache`` as :func:`support_depth`'s."""
+    ``cache`` as :func:`support_depth`'s; with ``still`` (kept from check to check) the
+    entities as they stood at the last check are not checked again."""
     labels = entity_labels(gripping, alive).ravel()
-    live = np.flatnonzero(labels >= 0)
+    check = labels >= 0
+    if still is not None:
+        check &= ~still.steady(pos.reshape(-1, 2), labels)
+    live = np.flatnonzero(check)
     whole = np.zeros(labels.size, dtype=bool)
     if len(live):
         whole[live] = _on_whole_discs(pos.reshape(-1, 2)[live], labels[live], labels.size, ground, foot)
-    labels = np.where(whole, -1, labels).reshape(alive.shape)
+    labels = np.where(whole | ~check, -1, labels).reshape(alive.shape)
     depth = support_depth(pos, labels, ground, foot, cache)
-    return alive & ~whole.reshape(alive.shape) & ~(depth >= foot.margin)
+    return alive & (check & ~whole).reshape(alive.shape) & ~(depth >= foot.margin)
 
 
 class Falls:
@@ -441,12 +481,14 @@ class Falls:
         """Robots that have fallen ``[B, R]``."""
         self.rims = RimCache(self.fallen.size, foot.directions)
         """The traced footprints of robots standing still near a hole."""
+        self.still = StoodStill()
+        """The entities as they stood at the last check (not checked again)."""
 
     def check(self, pos: np.ndarray) -> np.ndarray:
         """Drop the entities that no longer stand, given robot positions ``[B, R, 2]``;
         returns the robots that fell now ``[B, R]``."""
         gripping = np.stack([b.gripping for b in self.bots])
-        down = unsupported(pos, gripping, ~self.fallen, self.ground, self.foot, self.rims)
+        down = unsupported(pos, gripping, ~self.fallen, self.ground, self.foot, self.rims, self.still)
         for w, i in np.argwhere(down):  # falls are rare events: a loop over them is cheap
             self.bots[w].fall(int(i))
         self.fallen |= down

@@ -51,7 +51,8 @@ CUE_FLAG = (S.WAIT_FLAGS.index("left-bridge-cue-detected"),
  K_PAIR_SHIFT, K_FACE_TOL, K_TURN_RATE, K_BESIDE, K_YIELD_RANGE, K_YIELD_TIME, K_BLOCKED,
  K_OBJECT_AT, K_ENTITY_LIMIT, K_JAM_TIME, K_JAM_DECAY, K_CONNECT_PATIENCE, K_WAIT, K_RADIUS, K_STAND,
  K_NEAR, K_REACH, K_TIP, K_PARENT_REACH, K_RETREAT_LIMIT, K_HOLD_PATIENCE, K_SCAN_SPEED, K_SCAN_REACH,
- K_OBJECT_APPROACH, K_OBJECT_IGNORE, K_HELPER_RANGE) = range(34)
+ K_OBJECT_APPROACH, K_OBJECT_IGNORE, K_HELPER_RANGE, K_CROWD, K_EDGE_PATIENCE, K_LEAVE_LO, K_LEAVE_HI,
+ K_REST_LO, K_REST_HI) = range(40)
 
 
 def params(dt: float, bot, behaviour, object_at: int, wait: float) -> np.ndarray:
@@ -67,7 +68,7 @@ def params(dt: float, bot, behaviour, object_at: int, wait: float) -> np.ndarray
                      p.entity_limit, p.jam_time, p.jam_decay, p.connect_patience, wait, bot.radius,
                      stand, near, reach, bot.radius + bot.grip_reach, p.parent_reach, p.retreat_limit,
                      p.hold_patience, p.scan_speed, p.scan_reach, p.object_approach, p.object_ignore,
-                     p.helper_range])
+                     p.helper_range, p.crowd_range, p.edge_patience, *p.leave_distance, *p.rest_time])
 
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)  # splitmix64's increment and mixers
@@ -269,7 +270,7 @@ def _task(flag: int, cam, f, n, k) -> bool:
 
 
 @numba.njit(cache=True)
-def _edge(o, g, light: float, cam, f, n, act, k) -> bool:
+def _edge(o, g, light: float, cam, f, n, ground, act, k) -> bool:
     """``OnTerrain._edge``; False where it ends the behaviour."""
     side = f[S.W_SIDE]
     target = -side * math.pi / 2
@@ -283,8 +284,16 @@ def _edge(o, g, light: float, cam, f, n, act, k) -> bool:
         return True
     if phase == P_SEEK or phase == P_MEASURE:
         code = g[hole_side]
-        if max(o[6], o[7], o[13]) > k[K_BLOCKED]:
-            return False  # turn back, or give the edge up to a crowd (a draw): Python's
+        if max(o[6], o[7], o[13]) > k[K_BLOCKED]:  # a wall or a robot: turn back
+            if _robot_ahead(cam, k):
+                f[S.W_BUMPS] += 1.0
+                if f[S.W_BUMPS] >= k[K_EDGE_PATIENCE]:
+                    _leave(f, n, ground, k)  # give the edge up to the others
+                    return True
+            # (a bar code under the sensor then is one to get off first, and measure anew)
+            f[S.W_SIDE], n[S.W_PHASE], n[S.W_ARMED] = -side, P_TURN, 0
+            f[S.W_GOAL] = 1.0 if _is_bar(code) else 0.0
+            return True
         tilt = side * wrap(light - target)
         lag = -k[K_SENSOR_REACH] * math.sin(tilt)
         if phase == P_SEEK:
@@ -330,6 +339,25 @@ def _edge(o, g, light: float, cam, f, n, act, k) -> bool:
             return _task(CUE_FLAG[0] if code == LEFT_BAR else CUE_FLAG[1], cam, f, n, k)
         return True
     return False
+
+
+@numba.njit(cache=True)
+def _robot_ahead(cam, k) -> bool:
+    """``OnTerrain._robot_ahead``: a lit LED within ``crowd_range`` in front."""
+    for j in range(cam.shape[0]):
+        if cam[j, 0] > 0 and _point(cam, j)[0] > 0 and cam[j, 1] <= k[K_CROWD]:
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def _leave(f, n, ground, k) -> None:
+    """``OnTerrain._leave``: give way, back away (a drawn distance), then rest (a drawn time)."""
+    n[S.W_MODE], n[S.W_PHASE] = GIVEWAY, P_AWAY
+    f[S.W_DIST], f[S.W_JAM] = 0.0, 0.0
+    f[S.W_GOAL] = _uniform(n, k[K_LEAVE_LO], k[K_LEAVE_HI])
+    f[S.W_SEEN] = _uniform(n, k[K_REST_LO], k[K_REST_HI])
+    ground[:] = False  # the way back in is a new approach
 
 
 @numba.njit(cache=True)
@@ -379,14 +407,14 @@ def _free(o, g, walk: bool, cam, f, n, leds, ground, act, k) -> bool:
     if mode == GIVEWAY:
         return _give_way(o, light, f, n, act, k)
     if mode == EDGE:
-        return _edge(o, g, light, cam, f, n, act, k)
+        return _edge(o, g, light, cam, f, n, ground, act, k)
     if _paused(cam, f, k):
         return True
-    return _go(o, g, walk, light, band, cam, f, n, act, k)
+    return _go(o, g, walk, light, band, cam, f, n, ground, act, k)
 
 
 @numba.njit(cache=True)
-def _go(o, g, walk: bool, light: float, band: bool, cam, f, n, act, k) -> bool:
+def _go(o, g, walk: bool, light: float, band: bool, cam, f, n, ground, act, k) -> bool:
     """``_free`` in mode go, past the pause: objects, bar codes, holes, then wandering."""
     obj_at = int(k[K_OBJECT_AT])
     shiny = _any_shiny(g)
@@ -435,7 +463,10 @@ def _go(o, g, walk: bool, light: float, band: bool, cam, f, n, act, k) -> bool:
         else:
             f[S.W_JAM] = max(0.0, f[S.W_JAM] - k[K_JAM_DECAY] * k[K_DT])
         if f[S.W_JAM] >= k[K_JAM_TIME]:
-            return False  # give way (the draws are Python's), or the obstacle met
+            if not _robot_ahead(cam, k):
+                return False  # a wall, the arena's end, or an object it may not push: the obstacle met
+            _leave(f, n, ground, k)  # a crowd: give way
+            return True
     return _wander(o, g, not walk, f, n, act, k)
 
 

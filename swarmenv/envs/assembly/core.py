@@ -206,8 +206,13 @@ class AssemblyCore:
         contact, 0 beyond range), camera (closest lit sectors: present, range, bearing,
         colour), gripper (gripping, robots gripping me), received (symbol + 1 from the robot
         I grip, from those gripping me; 0 for none this step), symbols still to send."""
-        return np.concatenate([np.asarray(p, dtype=np.float32).reshape(*self.pos.shape[:2], -1)
-                               for p in self._parts()], axis=-1)
+        parts = [np.asarray(p).reshape(*self.pos.shape[:2], -1) for p in self._parts()]
+        out = np.empty((*self.pos.shape[:2], sum(p.shape[-1] for p in parts)), dtype=np.float32)
+        at = 0
+        for p in parts:  # each cast as it is copied in: no float32 copy of each part first
+            out[..., at:at + p.shape[-1]] = p
+            at += p.shape[-1]
+        return out
 
     def _ground(self) -> np.ndarray:
         """The four ground sensors ``[B, R, 4]`` (front, back, left, right): 1 over the patch."""
