@@ -16,8 +16,8 @@ __all__ = ["CameraCache", "camera"]
 class CameraCache:
     """What :func:`camera` was last given and saw, so that a robot whose own pose and whose
     neighbours' poses and LEDs are bit for bit unchanged keeps its readings (the same answers:
-    nothing else enters them) instead of having them computed again; on the terrain about a
-    tenth of the robots stand so in a crowd that stands still. Any call whose worlds, robots
+    nothing else enters them) instead of having them computed again: on the terrain, about one
+    robot in eight, in crowds that stand still. Any call whose worlds, robots
     or camera differ from the last one's starts it afresh. One cache serves one swarm."""
 
     def __init__(self) -> None:
