@@ -264,18 +264,23 @@ def test_unsupported_skips_entities_clear_of_holes_and_agrees_with_every_hull():
         assert 0 < got.sum() < alive.sum()
 
 
+def _round_the_holes(seed: int, b: int, r: int, gripping_share: float):
+    """The basic arena, a seeded rng, and ``b`` worlds of ``r`` live robots strewn over its
+    holes and pipes, about ``gripping_share`` of them gripping the next robot."""
+    rng = np.random.default_rng(seed)
+    pos = np.stack([rng.uniform(1.5, 4.6, (b, r)), rng.uniform(0.1, 1.9, (b, r))], -1)
+    gripping = np.where(rng.random((b, r)) < gripping_share, (np.arange(r) + 1) % r, -1)
+    return build_terrain(), rng, pos, gripping, np.ones((b, r), dtype=bool)
+
+
 def test_the_rim_cache_gives_the_depths_of_tracing_every_footprint_again():
     """Robots near the holes and pipes, half of them still from one step to the next, some
     gripping each other: with the cache, each step's depths and falls are those traced from
     scratch, and only the robots that moved (or first came near a hole) are traced again."""
     from swarmenv.sim.support import RimCache
 
-    t = build_terrain()
-    rng = np.random.default_rng(8)
     b, r = 2, 60
-    pos = np.stack([rng.uniform(1.5, 4.6, (b, r)), rng.uniform(0.1, 1.9, (b, r))], -1)
-    gripping = np.where(rng.random((b, r)) < 0.3, (np.arange(r) + 1) % r, -1)
-    alive = np.ones((b, r), dtype=bool)
+    t, rng, pos, gripping, alive = _round_the_holes(8, b, r, 0.3)
     cache = RimCache(b * r, FOOT.directions)
     traced = []
     for _ in range(8):
@@ -301,12 +306,8 @@ def test_entities_as_they_stood_are_not_checked_again_and_the_falls_are_the_same
     entities that are as they stood at the last check gives the falls of checking them all."""
     from swarmenv.sim.support import StoodStill
 
-    t = build_terrain()
-    rng = np.random.default_rng(9)
     b, r = 2, 90
-    pos = np.stack([rng.uniform(1.5, 4.6, (b, r)), rng.uniform(0.1, 1.9, (b, r))], -1)
-    gripping = np.where(rng.random((b, r)) < 0.4, (np.arange(r) + 1) % r, -1)
-    alive = np.ones((b, r), dtype=bool)
+    t, rng, pos, gripping, alive = _round_the_holes(9, b, r, 0.4)
     still, skipped, fell = StoodStill(), 0, 0
     for _ in range(30):
         labels = entity_labels(gripping, alive).ravel()

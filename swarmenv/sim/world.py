@@ -60,8 +60,8 @@ class World:
         self.drives: list[tuple[pymunk.PivotJoint, pymunk.GearJoint]] = []
         self.blocks: list[pymunk.Body] = []
         self._joints: set[pymunk.Constraint] = set()
-        """The constraints this world added to its space and has not removed (a set of its own:
-        ``Space.constraints`` builds a list of thousands on every call)."""
+        """The constraints this world added to its space and has not removed: what a release
+        looks up (``Space.constraints`` builds a list of thousands on every call)."""
 
     def add_robot(self, spec: RobotSpec, position: tuple[float, float] | None = None,
                   angle: float | None = None) -> int:
@@ -151,14 +151,15 @@ class World:
         body = self.robots[index]
         for shape in body.shapes:
             shape.sensor = True
-        self._remove(self.drives[index])
+        self._remove(self.drives[index], set(self.space.constraints))
         body.velocity = (0.0, 0.0)
         body.angular_velocity = 0.0
 
     def freeze_block(self, index: int, position: tuple[float, float], angle: float) -> None:
         """Make a block static at the given pose (it never moves again)."""
         body = self.blocks[index]
-        self._remove(body.constraints)  # robots' grips may have been removed already
+        # robots' grips may have been removed already; any joint on it goes, ours or not
+        self._remove(body.constraints, set(self.space.constraints))
         body.body_type = pymunk.Body.STATIC
         body.position = position
         body.angle = angle
@@ -186,12 +187,12 @@ class World:
 
     def unpin(self, joints: tuple[pymunk.Constraint, ...]) -> None:
         """Remove joints made by :meth:`pin` (those already gone are skipped)."""
-        self._remove(joints)
+        self._remove(joints, self._joints)
 
-    def _remove(self, joints) -> None:
-        """Remove those of ``joints`` that are still in the space."""
+    def _remove(self, joints, present) -> None:
+        """Remove those of ``joints`` that are in ``present`` (the space's, or a subset of them)."""
         for joint in list(joints):
-            if joint in self._joints:
+            if joint in present:
                 self._joints.discard(joint)
                 self.space.remove(joint)
 
