@@ -7,8 +7,8 @@ at once, with the arithmetic of :mod:`swarmenv.swarmorph.on_terrain` and of the 
 (``_free``, ``_edge``, ``_object``, ``_entity``, ``_approach``, ...) written again as a numba kernel,
 operation for operation, so the bits are the same. Random numbers come from each robot's own
 stream (:func:`uniform`), which both sides draw from alike. A robot whose step would do
-anything else (end its statement, set a flag, take a symbol, grip) is left untouched and
-marked for the Python interpreter, which then runs its whole step.
+anything else (end its statement, set a flag, take a symbol) is left untouched and marked
+for the Python interpreter, which then runs its whole step.
 ``tests/test_swarmorph_fast.py`` checks that runs with and without the kernel emit the same
 actions, bit for bit, and that random robots in every state the kernel takes step alike.
 """
