@@ -8,7 +8,7 @@ import numba
 import numpy as np
 
 from swarmenv.sensing.angles import wrap
-from swarmenv.sensing.grid import calm
+from swarmenv.sensing.grid import calm, mark
 
 __all__ = ["CameraCache", "camera"]
 
@@ -152,8 +152,7 @@ def _kernel(pos, angle, colour, radius, view, reach, k, out, known, was_pos, was
             for i in range(n):
                 if moved[i]:
                     dirty[cell_y[i] * nx + cell_x[i]] = True
-                    px, py = was_pos[w, i, 0], was_pos[w, i, 1]
-                    dirty[math.floor((py - y0) / side) * nx + math.floor((px - x0) / side)] = True
+                    mark(dirty, was_pos[w, i, 0] - x0, was_pos[w, i, 1] - y0, side, nx, ny)
         for i in range(n):
             if known and not moved[i] and calm(dirty, cell_x[i], cell_y[i], nx, ny):
                 reused += 1

@@ -1,4 +1,4 @@
-"""Square-cell grids for neighbour queries in compiled code: a point's cell, bodies by cell, calm cells."""
+"""Square-cell grids for neighbour queries in compiled code: cells, bodies by cell, moved and calm cells."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["calm", "cell", "grid"]
+__all__ = ["calm", "cell", "grid", "mark"]
 
 
 @numba.njit(cache=True, fastmath=False, inline="always")
@@ -39,6 +39,12 @@ def grid(xy, present, side, nx, ny):
                 members[b, fill[at[i]]] = i
                 fill[at[i]] += 1
     return start, members
+
+
+@numba.njit(cache=True, inline="always")
+def mark(dirty, x: float, y: float, side: float, nx: int, ny: int) -> None:
+    """Mark in ``dirty[nx·ny]`` the cell of the point (x, y) (:func:`cell`: clamped to the grid)."""
+    dirty[cell(y, side, ny) * nx + cell(x, side, nx)] = True
 
 
 @numba.njit(cache=True, inline="always")

@@ -10,7 +10,7 @@ from numba import prange
 from numpy.typing import ArrayLike
 
 from swarmenv.sensing.geometry import _GEOM_CIRCLE, _GEOM_HALFPLANE, _ray_entry
-from swarmenv.sensing.grid import calm, cell, grid
+from swarmenv.sensing.grid import calm, cell, grid, mark
 
 __all__ = ["ProximityCache", "cone_proximity"]
 
@@ -176,16 +176,14 @@ def _still_rows(xy, ang, present, circles, was_xy, was_ang, was_present, was_cir
                             and ab[b, i] == wab[b, i] and present[b, i] == was_present[b, i])
             if moved[i]:
                 if present[b, i]:
-                    dirty[cell(xy[b, i, 1], side, ny) * nx + cell(xy[b, i, 0], side, nx)] = True
+                    mark(dirty, xy[b, i, 0], xy[b, i, 1], side, nx, ny)
                 if was_present[b, i]:
-                    dirty[cell(was_xy[b, i, 1], side, ny) * nx + cell(was_xy[b, i, 0], side, nx)] = True
+                    mark(dirty, was_xy[b, i, 0], was_xy[b, i, 1], side, nx, ny)
         c_dirty = np.zeros(c_nx * c_ny, dtype=np.bool_)
         for j in range(circles.shape[1]):
             if not (cb[b, j, 0] == wcb[b, j, 0] and cb[b, j, 1] == wcb[b, j, 1]):
-                c_dirty[cell(circles[b, j, 1], c_side, c_ny) * c_nx
-                        + cell(circles[b, j, 0], c_side, c_nx)] = True
-                c_dirty[cell(was_circles[b, j, 1], c_side, c_ny) * c_nx
-                        + cell(was_circles[b, j, 0], c_side, c_nx)] = True
+                mark(c_dirty, circles[b, j, 0], circles[b, j, 1], c_side, c_nx, c_ny)
+                mark(c_dirty, was_circles[b, j, 0], was_circles[b, j, 1], c_side, c_nx, c_ny)
         for i in range(n):
             x, y = xy[b, i, 0], xy[b, i, 1]
             keep[b * n + i] = (not moved[i] and calm(dirty, cell(x, side, nx), cell(y, side, ny), nx, ny)

@@ -452,13 +452,14 @@ def unsupported(pos: np.ndarray, gripping: np.ndarray, alive: np.ndarray, ground
     ``cache`` as :func:`support_depth`'s; with ``still`` (kept from check to check) the
     entities as they stood at the last check are not checked again."""
     labels = entity_labels(gripping, alive).ravel()
+    flat = pos.reshape(-1, 2)
     check = labels >= 0
     if still is not None:
-        check &= ~still.steady(pos.reshape(-1, 2), labels)
+        check &= ~still.steady(flat, labels)
     live = np.flatnonzero(check)
     whole = np.zeros(labels.size, dtype=bool)
     if len(live):
-        whole[live] = _on_whole_discs(pos.reshape(-1, 2)[live], labels[live], labels.size, ground, foot)
+        whole[live] = _on_whole_discs(flat[live], labels[live], labels.size, ground, foot)
     labels = np.where(whole | ~check, -1, labels).reshape(alive.shape)
     depth = support_depth(pos, labels, ground, foot, cache)
     return alive & (check & ~whole).reshape(alive.shape) & ~(depth >= foot.margin)

@@ -621,8 +621,7 @@ class OnTerrain:
 
     def _drop_toward(self, o: np.ndarray, way: float) -> bool:
         """Whether the ground sensor nearest bearing ``way`` reads a hole or a pipe."""
-        sensor = int(np.argmin(np.abs([_wrap(way - a) for a in SENSOR_BEARINGS])))
-        return bool(self.ground(o)[sensor] in DROPS)
+        return bool(self.ground(o)[_lead(way)] in DROPS)
 
     # -------------------------------------------------- retreat
     def retreat(self, robot, o: np.ndarray, action: np.ndarray, seconds: float | None) -> bool | None:
