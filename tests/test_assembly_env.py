@@ -71,7 +71,7 @@ def test_grip_and_symbol_through_the_actions():
     act[0, 1, 2] = 1.0  # robot 1 closes its gripper
     act[0, 0, 3 + 4] = 2  # robot 0 lights its back sector green
     obs, *_, info = env.step(act)
-    assert core.graph() == [[1, 0, "back"]] and info["connections"][0] == 1
+    assert core.graph() == [[1, 0, "back"]] and info["connections"][0] == 1 and info["entities"][0] == 1
     k = env.config.camera_seen
     grip_at = 4 + 2 + 8 + 4 * k
     assert obs[0, 1, grip_at] == 1 and obs[0, 0, grip_at + 1] == 1  # gripping / gripped by one
@@ -83,7 +83,7 @@ def test_grip_and_symbol_through_the_actions():
     act[0, 0, 11] = -1
     act[0, 1, 2] = 0.0  # open
     obs, *_, info = env.step(act)
-    assert core.graph() == [] and obs[0, 0, grip_at + 1] == 0
+    assert core.graph() == [] and obs[0, 0, grip_at + 1] == 0 and info["entities"][0] == 0
 
 
 def test_ground_sensors_see_the_patch_and_bad_actions_are_refused():
@@ -126,3 +126,35 @@ def test_proximity_cones_see_robots_and_walls_within_range():
     # robot 2's body overlaps robot 1's cones at 45° and 90°; robot 1 sees robot 0 behind it
     assert prox[1, 2] == pytest.approx(1.0, abs=1e-6) and prox[1, 1] > 0.9 and prox[1, 0] == 0
     assert prox[1, 4] == pytest.approx(1 - 0.05 / reach, abs=1e-6)
+
+
+def test_actions_are_taken_apart_as_clip_and_rint_of_each_part_and_idle_robots_do_nothing():
+    from swarmenv.envs.assembly.actions import split_actions
+    from swarmenv.envs.terrain.core import TerrainCore
+
+    rng = np.random.default_rng(3)
+    idle_action = TerrainCore.idle_action
+    for _ in range(50):
+        b, r = rng.integers(1, 4), rng.integers(1, 12)
+        act = rng.normal(0.0, 2.0, (b, r, 14))
+        # halves round to even, out of range clips
+        act[..., 3:13] = rng.choice([-1.5, -0.5, 0.5, 1.5, 2.5, 3.5, 31.5, 40.0], (b, r, 10))
+        idle = rng.random((b, r)) < 0.3 if rng.random() < 0.5 else None
+        want = act.copy()
+        if idle is not None:
+            want[idle] = idle_action
+        got = split_actions(act, idle, idle_action)
+        np.testing.assert_array_equal(got.raw, want)
+        np.testing.assert_array_equal(got.wheels, np.clip(want[..., 0:2], -1, 1))
+        np.testing.assert_array_equal(got.grip, want[..., 2] > 0.5)
+        np.testing.assert_array_equal(got.leds, np.clip(np.rint(want[..., 3:11]), 0, 3).astype(np.int8))
+        np.testing.assert_array_equal(got.to_child, np.clip(np.rint(want[..., 11]), -1, 31))
+        np.testing.assert_array_equal(got.to_parent, np.clip(np.rint(want[..., 12]), -1, 31))
+    act = np.zeros((2, 3, 14))
+    act[1, 1, 7], act[1, 2, 5] = np.inf, np.nan
+    with pytest.raises(ValueError, match="action 7 of world 1 robot 1 is inf"):
+        split_actions(act, None, idle_action)
+    idle = np.zeros((2, 3), dtype=bool)
+    idle[1, 1] = True  # an ignored robot's action is never read
+    with pytest.raises(ValueError, match="action 5 of world 1 robot 2 is nan"):
+        split_actions(act, idle, idle_action)

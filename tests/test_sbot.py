@@ -242,6 +242,12 @@ def test_messages_take_five_bits_a_symbol_at_the_bandwidth_and_die_with_the_link
     slow.step(5.0, [(1, 2)])  # 4 bits of the first symbol... then the link breaks
     slow.step(0.1, [])
     assert slow.pending(1) == 0 and slow.receive(2) == []
+    # the grips themselves name the connections: robot 2 grips 0, so 0 -> 2 and 2 -> 0 are linked
+    grips = np.array([-1, -1, 0])
+    for src, dst, kept in ((0, 2, True), (2, 0, True), (0, 1, False)):
+        links = Links(3, bandwidth=None)
+        links.send(src, dst, [7])
+        assert links.step(0.1, grips) == int(kept) and links.receive(dst) == ([(src, 7)] if kept else [])
     with pytest.raises(ValueError, match=r"0\.\.31"):
         slow.send(0, 1, [32])
     with pytest.raises(ValueError, match="bandwidth"):
@@ -277,3 +283,18 @@ def test_the_camera_cache_gives_the_readings_computed_afresh_while_robots_move_a
     assert cache.reused > 0.1 * 40 * b * n
     moved = camera(pos[:1], angle[:1], leds[:1], r, 0.5, 16, cache=cache)  # other worlds: afresh
     np.testing.assert_array_equal(moved, camera(pos[:1], angle[:1], leds[:1], r, 0.5, 16))
+
+
+def test_the_newest_gripper_of_each_robot_is_the_last_grip_still_closed_on_it():
+    """Robots 2, 1 and 3 grip robot 0 in that order: its newest gripper is the last of them
+    still gripping, as the grips open again."""
+    reach = 2 * SPEC.radius + SPEC.grip_reach  # centre to centre with the tip on the ring
+    around = [(1.0 + reach * math.cos(a), 1.0 + reach * math.sin(a), a + math.pi)
+              for a in (math.pi, math.pi / 2, -math.pi / 2)]
+    rig = Rig([(1.0, 1.0, 0.0), *around])
+    for i in (2, 1, 3):
+        assert rig.grip(i) == 0
+    assert rig.bots.newest_gripper().tolist() == [3, -1, -1, -1]
+    for gone, newest in ((3, 1), (1, 2), (2, -1)):
+        rig.bots.release(gone)
+        assert rig.bots.newest_gripper().tolist() == [newest, -1, -1, -1]

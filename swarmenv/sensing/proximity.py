@@ -15,7 +15,7 @@ from swarmenv.sensing.grid import calm, cell, grid, mark
 __all__ = ["ProximityCache", "cone_proximity"]
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, inline="always")
 def _fold(out, row, entry, width, half_w, sectors, ray_x, ray_y, geom, px, py, g0, g1, g2,
           dq, bearing, radius, reach):
     """Fold one convex object into the ``sectors`` readings ``out[row]`` of a robot at (px, py).
@@ -81,11 +81,11 @@ def _fold_cells(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, headi
                            centres[j, 0], centres[j, 1], rc, rr, radius)
 
 
-@numba.njit(cache=True, fastmath=False)
-def _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
-           circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
-               c_start, c_members):
-    """The readings ``out[row]`` of robot ``row`` (flat over worlds × robots)."""
+@numba.njit(cache=True, fastmath=False, inline="always")
+def _robot(out, row, scratch, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
+           circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny, c_start, c_members):
+    """The readings ``out[row]`` of robot ``row`` (flat over worlds × robots); ``scratch[3,
+    sectors]`` is room for its rays and their hits."""
     n_robots = ang.shape[1]
     b = row // n_robots
     i = row % n_robots
@@ -96,9 +96,9 @@ def _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, c
     px = xy[b, i, 0]
     py = xy[b, i, 1]
     heading = ang[b, i]
-    ray_x = np.empty(sectors)
-    ray_y = np.empty(sectors)
-    entry = np.empty(sectors)
+    ray_x = scratch[0]
+    ray_y = scratch[1]
+    entry = scratch[2]
     ray_x[0] = np.nan  # the rays, once something is within reach (for a robot with nothing near: never)
     n_circles = circles.shape[1]
     if nx > 0:  # the robots of the 3 × 3 cells round mine; farther ones are out of reach
@@ -132,30 +132,41 @@ def _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, c
 
 
 @numba.njit(cache=True, fastmath=False)
-def _serial(out, keep, xy, ang, present, radius, reach, sectors, walls, circles,
-            circle_radius, circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
-            c_start, c_members):
-    for row in range(out.shape[0]):
+def _rows(lo, hi, out, keep, xy, ang, present, radius, reach, sectors, walls, circles,
+          circle_radius, circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
+          c_start, c_members):
+    """The readings of robots ``lo`` to ``hi`` (flat rows) but those kept."""
+    scratch = np.empty((3, sectors))  # once for them all: an allocation a robot cost more than its cones
+    for row in range(lo, hi):
         if keep[row]:
             continue  # its last readings stay
         out[row, :] = 0.0
-        _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
-               circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
+        _robot(out, row, scratch, xy, ang, present, radius, reach, sectors, walls, circles,
+               circle_radius, circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
                c_start, c_members)
+
+
+@numba.njit(cache=True, fastmath=False)
+def _serial(out, keep, xy, ang, present, radius, reach, sectors, walls, circles,
+            circle_radius, circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
+            c_start, c_members, threads):
+    _rows(0, out.shape[0], out, keep, xy, ang, present, radius, reach, sectors, walls, circles,
+          circle_radius, circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
+          c_start, c_members)
 
 
 @numba.njit(parallel=True, cache=True, fastmath=False)
 def _parallel(out, keep, xy, ang, present, radius, reach, sectors, walls, circles,
               circle_radius, circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
-              c_start, c_members):
-    # flat over every robot of every world, so few worlds of many robots still share the cores
-    for row in prange(out.shape[0]):
-        if keep[row]:
-            continue  # its last readings stay
-        out[row, :] = 0.0
-        _robot(out, row, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
-               circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
-               c_start, c_members)
+              c_start, c_members, threads):
+    # flat over every robot of every world, so few worlds of many robots still share the cores,
+    # in a few blocks a thread (each robot's readings are its own: any split gives the same)
+    rows = out.shape[0]
+    blocks = min(4 * threads, rows)
+    for k in prange(blocks):
+        _rows(k * rows // blocks, (k + 1) * rows // blocks, out, keep, xy, ang, present, radius,
+              reach, sectors, walls, circles, circle_radius, circle_reach, side, nx, ny, start,
+              members, c_side, c_nx, c_ny, c_start, c_members)
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -300,7 +311,7 @@ def cone_proximity(pos: ArrayLike, angle: ArrayLike, radius: float, reach: float
             out = cache.out  # rewritten in place, but for the rows kept
     kernel(out, keep, pos, angle, alive, float(radius), float(reach), sectors, walls, circles,
            float(circle_radius), float(reflectivity) * float(reach), side, nx, ny, start, members,
-           c_side, c_nx, c_ny, c_start, c_members)
+           c_side, c_nx, c_ny, c_start, c_members, numba.get_num_threads())
     if cache is not None:
         cache.out = out
         out = out.view()

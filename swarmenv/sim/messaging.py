@@ -5,6 +5,8 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Iterable, Sequence
 
+import numpy as np
+
 __all__ = ["Links"]
 
 
@@ -70,16 +72,18 @@ class Links:
         self.inbox[dst].clear()
         return out
 
-    def step(self, dt: float, connected: Iterable[tuple[int, int]]) -> int:
+    def step(self, dt: float, connected: Iterable[tuple[int, int]] | np.ndarray) -> int:
         """Advance every link by ``dt`` seconds; ``connected`` holds the connected pairs
-        (either order). Returns the number of symbols delivered."""
+        (either order), or is the grips ``gripping[n]`` (whom each robot grips, −1 for
+        nobody: :attr:`swarmenv.sim.sbot.SBots.gripping`). Returns the number of symbols
+        delivered."""
         if not self._queues:
             return 0  # nothing on its way
-        pairs = {frozenset(p) for p in connected}
+        linked = _linked(connected)
         delivered = 0
         for key in list(self._queues):
             queue = self._queues[key]
-            if frozenset(key) not in pairs:
+            if not linked(*key):
                 del self._queues[key]  # the connection is gone, and the message with it
                 self._progress.pop(key, None)
                 continue
@@ -102,3 +106,12 @@ class Links:
         self.inbox[key[1]].append((key[0], symbol))
         self._filled.add(key[1])
         self.bits_sent += self.symbol_bits
+
+
+def _linked(connected: Iterable[tuple[int, int]] | np.ndarray):
+    """Whether robots ``a`` and ``b`` are connected, as a function of the two."""
+    if isinstance(connected, np.ndarray):  # the grips: the few queued links looked up in them
+        grips = connected
+        return lambda a, b: grips[a] == b or grips[b] == a
+    pairs = {frozenset(p) for p in connected}
+    return lambda a, b: frozenset((a, b)) in pairs

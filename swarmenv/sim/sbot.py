@@ -10,6 +10,12 @@ import pymunk
 
 from swarmenv.sim.world import RobotSpec, World
 
+try:  # pymunk's own cffi: check_loads reads every grip's impulses each step, without the property's cost
+    from pymunk._chipmunk_cffi import lib as _lib
+    _impulse = _lib.cpConstraintGetImpulse
+except (ImportError, AttributeError):  # pragma: no cover - other pymunk builds read the property
+    _impulse = None
+
 __all__ = ["COLOURS", "LED_RGB", "SLOTS", "SLOT_BEARINGS", "SBotSpec", "SBots", "slot_of"]
 
 SLOTS = ("front-left", "left", "back-left", "back", "back-right", "right", "front-right")
@@ -88,6 +94,7 @@ class SBots:
         self.since = np.zeros(n, dtype=np.int64)  # when each grip formed (a running count)
         self.broken = 0  # connections broken by overload so far
         self._joints: dict[int, tuple[pymunk.Constraint, ...]] = {}
+        self._handles: dict[int, tuple] = {}  # the C constraints of each grip's joints (same order)
 
     def body(self, i: int) -> pymunk.Body:
         return self.world.robots[self.first + i]
@@ -117,6 +124,8 @@ class SBots:
         a, b = self.body(i), self.body(j)
         self._joints[i] = self.world.pin(a, b, (float(point[0]), float(point[1])),
                                          max_force=self.spec.grip_force)
+        if _impulse is not None:
+            self._handles[i] = tuple(c._constraint for c in self._joints[i])
         self.gripping[i] = j
         self.slot[i] = SLOTS.index(slot) if slot is not None else -1
         self.since[i] = self.since.max() + 1
@@ -125,6 +134,7 @@ class SBots:
     def release(self, i: int) -> None:
         """Open robot ``i``'s gripper."""
         joints = self._joints.pop(i, None)
+        self._handles.pop(i, None)
         if joints is not None:
             self.world.unpin(joints)
         self.gripping[i] = -1
@@ -144,8 +154,13 @@ class SBots:
         seconds; returns the robots whose grip broke."""
         limit = 0.999 * self.spec.grip_force * dt  # a saturated joint is overloaded
         lever = self.spec.radius + self.spec.grip_reach
-        gone = [i for i, (pivot, gear) in self._joints.items()
-                if pivot.impulse >= limit or gear.impulse >= limit * lever]
+        if _impulse is not None:
+            get = _impulse
+            gone = [i for i, (pivot, gear) in self._handles.items()
+                    if get(pivot) >= limit or get(gear) >= limit * lever]
+        else:  # pragma: no cover
+            gone = [i for i, (pivot, gear) in self._joints.items()
+                    if pivot.impulse >= limit or gear.impulse >= limit * lever]
         for i in gone:
             self.release(i)
         self.broken += len(gone)
@@ -169,9 +184,13 @@ class SBots:
     def newest_gripper(self) -> np.ndarray:
         """For each robot, the robot that gripped it last, −1 if none ``[n]``."""
         out = np.full(self.n, -1, dtype=np.int64)
-        grips = np.nonzero(self.gripping >= 0)[0]
-        for i in grips[np.argsort(self.since[grips])]:  # later grips overwrite earlier ones
-            out[self.gripping[i]] = i
+        grips = np.flatnonzero(self.gripping >= 0)
+        # by gripped robot, then by when (grips form one at a time: no two share a ``since``)
+        order = grips[np.lexsort((self.since[grips], self.gripping[grips]))]
+        held = self.gripping[order]
+        last = np.ones(len(held), dtype=bool)  # each gripped robot's newest grip
+        last[:-1] = held[1:] != held[:-1]
+        out[held[last]] = order[last]
         return out
 
     def pairs(self) -> list[tuple[int, int]]:

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 import pymunk
 
+from swarmenv.envs.assembly.actions import split_actions
 from swarmenv.envs.assembly.config import SBotSwarmConfig
 from swarmenv.sensing.camera import CameraCache, camera
 from swarmenv.sensing.proximity import ProximityCache, cone_proximity
@@ -83,6 +84,7 @@ class AssemblyCore:
         self.t = 0
         self._camera = CameraCache()  # readings of robots round which nothing moved, kept
         self._near = ProximityCache()
+        self._grips: np.ndarray | None = None  # the grips :meth:`infos` last counted entities of
         self._pull()
         self._reset_state()
         return self.observe()
@@ -149,23 +151,12 @@ class AssemblyCore:
             raise RuntimeError("call reset() before step()")
         if self.t >= self.config.lifetime:
             raise RuntimeError("the episode is over (truncated); call reset() to start anew")
-        act = np.array(actions, dtype=np.float64)
         want = (self.n_worlds, self.n_robots, self.action_size)
-        if act.shape != want:
+        if np.shape(actions) != want:
             raise ValueError(f"actions must have shape {want} (worlds, robots, {self.action_size}), "
-                             f"got {act.shape}")
-        idle = self._idle()
-        if idle is not None:
-            act[idle] = self.idle_action
-        if not np.isfinite(act).all():
-            w, r, c = np.argwhere(~np.isfinite(act))[0]
-            raise ValueError(f"action {c} of world {w} robot {r} is {act[w, r, c]}: actions must be finite")
+                             f"got {np.shape(actions)}")
+        act, wheels, grip, leds, to_child, to_parent = split_actions(actions, self._idle(), self.idle_action)
         cfg = self.config
-        wheels = np.clip(act[..., 0:2], -1.0, 1.0)
-        grip = act[..., 2] > 0.5
-        leds = np.clip(np.rint(act[..., 3:11]), 0, 3).astype(np.int8)
-        to_child = np.clip(np.rint(act[..., 11]), -1, 31).astype(np.int64)
-        to_parent = np.clip(np.rint(act[..., 12]), -1, 31).astype(np.int64)
         for b, bots in enumerate(self.bots):
             for i in np.nonzero(~grip[b] & (bots.gripping >= 0))[0]:
                 bots.release(int(i))
@@ -190,7 +181,7 @@ class AssemblyCore:
             for i in np.nonzero((to_parent[b] >= 0) & (bots.gripping >= 0))[0]:
                 links.send(int(i), int(bots.gripping[i]), [int(to_parent[b, i])])
             if links.busy:
-                links.step(cfg.dt, bots.pairs())
+                links.step(cfg.dt, bots.gripping)
             for sender, receiver, symbol in links.drain():
                 channel = 0 if sender == bots.gripping[receiver] else 1
                 self.received[b, receiver, channel] = symbol + 1
@@ -256,9 +247,11 @@ class AssemblyCore:
     def infos(self) -> dict[str, np.ndarray]:
         """Per-world counts: connections, entities of two or more, connections broken."""
         gripping = np.stack([b.gripping for b in self.bots])
-        labels = entity_labels(gripping, np.ones(gripping.shape, dtype=bool)).ravel()
-        big = np.flatnonzero(np.bincount(labels, minlength=labels.size) > 1)  # labels are flat indices
+        if self._grips is None or not np.array_equal(gripping, self._grips):  # grips change seldom
+            labels = entity_labels(gripping, np.ones(gripping.shape, dtype=bool)).ravel()
+            big = np.flatnonzero(np.bincount(labels, minlength=labels.size) > 1)  # labels are flat indices
+            self._grips, self._entities = gripping, np.bincount(big // self.n_robots, minlength=self.n_worlds)
         return {"connections": (gripping >= 0).sum(1),
-                "entities": np.bincount(big // self.n_robots, minlength=self.n_worlds),
+                "entities": self._entities.copy(),
                 "broken": np.array([b.broken for b in self.bots]),
                 "step": np.full(self.n_worlds, self.t)}
