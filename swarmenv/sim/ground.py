@@ -11,7 +11,7 @@ import numpy as np
 from swarmenv.sim.render import Polygon
 
 __all__ = ["FLOOR", "GROUND_NAMES", "GROUND_RGB", "HOLE", "LEFT_BAR", "PIPE", "REFLECTIVE",
-           "RIGHT_BAR", "SENSOR_BEARINGS", "GroundMap", "SensorCache", "cell_of", "clip_to_disc", "code_at",
+           "RIGHT_BAR", "SENSOR_BEARINGS", "GroundMap", "SensorCache", "cell_of", "clip_to_disc",
            "grid_arrays", "on_strip"]
 
 FLOOR, HOLE, REFLECTIVE, LEFT_BAR, RIGHT_BAR, PIPE = range(6)
@@ -86,28 +86,6 @@ def cell_of(x: float, y: float, x0, y0, side, nx, ny) -> int:
     return iy * nx + ix if 0 <= ix < nx and 0 <= iy < ny else -1
 
 
-@numba.njit(cache=True, fastmath=False)
-def code_at(x: float, y: float, codes, rects, x0, y0, side, nx, ny, start, members, pipe_a, pipe_b,
-            pipe_radius, px0, py0, pside, pnx, pny, pstart, pmembers) -> int:
-    """The ground code at one point, ``ground_at``'s answer (for kernels): the painted regions
-    of its cell, then the strips of the pipes whose box holds its cell, by ``_strip_gap``'s
-    arithmetic."""
-    code = FLOOR
-    c = cell_of(x, y, x0, y0, side, nx, ny)
-    if c >= 0:
-        for m in range(start[c], start[c + 1]):
-            k = members[m]
-            if x >= rects[k, 0] and x < rects[k, 2] and y >= rects[k, 1] and y < rects[k, 3]:
-                code = codes[k]
-    c = cell_of(x, y, px0, py0, pside, pnx, pny)
-    if c < 0:
-        return code
-    for m in range(pstart[c], pstart[c + 1]):
-        if on_strip(x, y, pmembers[m], pipe_a, pipe_b, pipe_radius):
-            return PIPE
-    return code
-
-
 @numba.njit(cache=True, fastmath=False, inline="always")
 def on_strip(x: float, y: float, q: int, pipe_a, pipe_b, pipe_radius) -> bool:
     """Whether (x, y) lies on pipe ``q``'s strip: ``_strip_gap``'s arithmetic, at most 0."""
@@ -122,9 +100,26 @@ def on_strip(x: float, y: float, q: int, pipe_a, pipe_b, pipe_radius) -> bool:
 @numba.njit(cache=True, fastmath=False)
 def _paint_all(x, y, out, codes, rects, x0, y0, side, nx, ny, start, members, pipe_a, pipe_b,
                pipe_radius, px0, py0, pside, pnx, pny, pstart, pmembers) -> None:
+    """``out[j]``: the ground code at point j, ``ground_at``'s answer: the last painted region
+    of its cell that holds it, unless it lies on the strip of a pipe whose box holds its cell
+    (``_strip_gap``'s arithmetic, at most 0). The lookups are written in the loop over the
+    points: a call a point, taking the map's arrays, cost five times the lookup itself."""
     for j in range(x.shape[0]):
-        out[j] = code_at(x[j], y[j], codes, rects, x0, y0, side, nx, ny, start, members, pipe_a,
-                         pipe_b, pipe_radius, px0, py0, pside, pnx, pny, pstart, pmembers)
+        px, py = x[j], y[j]
+        code = FLOOR
+        c = cell_of(px, py, x0, y0, side, nx, ny)
+        if c >= 0:
+            for m in range(start[c], start[c + 1]):
+                k = members[m]
+                if px >= rects[k, 0] and px < rects[k, 2] and py >= rects[k, 1] and py < rects[k, 3]:
+                    code = codes[k]
+        c = cell_of(px, py, px0, py0, pside, pnx, pny)
+        if c >= 0:
+            for m in range(pstart[c], pstart[c + 1]):
+                if on_strip(px, py, pmembers[m], pipe_a, pipe_b, pipe_radius):
+                    code = PIPE
+                    break
+        out[j] = code
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -137,16 +132,26 @@ def _sense_all(x, y, angle, reach, bearings, out, known, was_x, was_y, was_angle
     date. Returns how many robots kept theirs."""
     xb, yb, ab = x.view(np.int64), y.view(np.int64), angle.view(np.int64)
     wxb, wyb, wab = was_x.view(np.int64), was_y.view(np.int64), was_angle.view(np.int64)
-    kept = 0
+    n_s = bearings.shape[0]
+    qx, qy = np.empty(x.shape[0] * n_s), np.empty(x.shape[0] * n_s)  # the points to read
+    rows = np.empty(x.shape[0], dtype=np.int64)
+    kept = m = 0
     for j in range(x.shape[0]):
         if known and xb[j] == wxb[j] and yb[j] == wyb[j] and ab[j] == wab[j]:
             kept += 1
             continue
-        for s in range(bearings.shape[0]):
+        rows[m] = j
+        for s in range(n_s):
             at = angle[j] + bearings[s]
-            out[j, s] = code_at(x[j] + reach * math.cos(at), y[j] + reach * math.sin(at), codes, rects,
-                                x0, y0, side, nx, ny, start, members, pipe_a, pipe_b, pipe_radius,
-                                px0, py0, pside, pnx, pny, pstart, pmembers)
+            qx[m * n_s + s] = x[j] + reach * math.cos(at)
+            qy[m * n_s + s] = y[j] + reach * math.sin(at)
+        m += 1
+    read = np.empty(m * n_s, dtype=out.dtype)
+    _paint_all(qx[:m * n_s], qy[:m * n_s], read, codes, rects, x0, y0, side, nx, ny, start, members,
+               pipe_a, pipe_b, pipe_radius, px0, py0, pside, pnx, pny, pstart, pmembers)
+    for r in range(m):
+        for s in range(n_s):
+            out[rows[r], s] = read[r * n_s + s]
     if known:
         was_x[:], was_y[:], was_angle[:] = x, y, angle
     return kept
@@ -241,7 +246,7 @@ class GroundMap:
         self._pipe_grids: dict[float, _Grid] = {}
 
     def grid_args(self) -> tuple:
-        """What :func:`code_at` takes after the point: regions, their grid, the pipes and theirs."""
+        """What the code kernels take after the points: regions, their grid, the pipes and theirs."""
         return (self.codes, self.rects, *grid_arrays(self._grid), *self.pipes(),
                 *grid_arrays(self.pipe_grid(0.0)))
 

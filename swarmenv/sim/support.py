@@ -136,7 +136,7 @@ def _gather(cx, cy, reach, x0, y0, side, nx, ny, start, members, out) -> int:
 @numba.njit(cache=True, fastmath=False)
 def _stands(x, y, regs, n_regs, codes, rects, pips, n_pips, pipe_a, pipe_b, pipe_radius) -> bool:
     """Whether the ground carries a robot at (x, y) (no hole, no pipe's strip), from the
-    regions and pipes gathered round it: :func:`~swarmenv.sim.ground.code_at`'s arithmetic."""
+    regions and pipes gathered round it: :meth:`~swarmenv.sim.ground.GroundMap.ground_at`'s arithmetic."""
     code = FLOOR
     for j in range(n_regs):
         k = regs[j]
@@ -176,7 +176,7 @@ def _near_extremes(centre, u, radius, radius2, nudge, holes, hx0, hy0, hside, hn
     for m in range(centre.shape[0]):
         cx, cy = centre[m, 0], centre[m, 1]
         # the regions and pipes of the cells the footprint's box meets: every one that holds a
-        # point read below, so the ground there is what code_at reads
+        # point read below, so the ground there is what ground_at reads
         n_regs = _gather(cx, cy, reach, x0_, y0_, side_, nx_, ny_, start_, members_, regs)
         n_pips = _gather(cx, cy, reach, qx0, qy0, qside, qnx, qny, qstart, qmembers, pips)
         n_rim = 0
