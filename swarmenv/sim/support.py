@@ -134,20 +134,28 @@ def _gather(cx, cy, reach, x0, y0, side, nx, ny, start, members, out) -> int:
 
 
 @numba.njit(cache=True, fastmath=False)
-def _stands(x, y, regs, n_regs, codes, rects, pips, n_pips, pipe_a, pipe_b, pipe_radius) -> bool:
-    """Whether the ground carries a robot at (x, y) (no hole, no pipe's strip), from the
-    regions and pipes gathered round it: :meth:`~swarmenv.sim.ground.GroundMap.ground_at`'s arithmetic."""
-    code = FLOOR
-    for j in range(n_regs):
-        k = regs[j]
-        if x >= rects[k, 0] and x < rects[k, 2] and y >= rects[k, 1] and y < rects[k, 3]:
-            code = codes[k]  # the last region painted over the point
-    if code == HOLE:
-        return False
-    for j in range(n_pips):
-        if on_strip(x, y, pips[j], pipe_a, pipe_b, pipe_radius):
-            return False
-    return True
+def _stands(pts, n_pts, regs, n_regs, codes, rects, pips, n_pips, pipe_a, pipe_b, pipe_radius, out) -> int:
+    """``out[j]``: whether the ground carries a robot at point ``pts[j]`` (no hole, no pipe's
+    strip) for the first ``n_pts`` points, from the regions and pipes gathered round them:
+    :meth:`~swarmenv.sim.ground.GroundMap.ground_at`'s arithmetic. How many it carries. (All
+    points in one call: a call a point, with these arrays, cost more than the test.)"""
+    n_ok = 0
+    for p in range(n_pts):
+        x, y = pts[p, 0], pts[p, 1]
+        code = FLOOR
+        for j in range(n_regs):
+            k = regs[j]
+            if x >= rects[k, 0] and x < rects[k, 2] and y >= rects[k, 1] and y < rects[k, 3]:
+                code = codes[k]  # the last region painted over the point
+        ok = code != HOLE
+        if ok:
+            for j in range(n_pips):
+                if on_strip(x, y, pips[j], pipe_a, pipe_b, pipe_radius):
+                    ok = False
+                    break
+        out[p] = ok
+        n_ok += ok
+    return n_ok
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -166,6 +174,9 @@ def _near_extremes(centre, u, radius, radius2, nudge, holes, hx0, hy0, hside, hn
     cand = np.empty((8 * holes.shape[0] + 2 * pipe_a.shape[0], 2))
     rim = np.empty((n_dirs, 2))
     ok = np.empty(n_dirs, dtype=np.bool_)
+    ends = np.empty((8 * holes.shape[0], 2))  # where holes' sides leave the footprint
+    probe = np.empty((8 * holes.shape[0], 2))  # and beside each, on the side's floor side
+    carried = np.empty(8 * holes.shape[0], dtype=np.bool_)
     codes, rects, x0_, y0_, side_, nx_, ny_, start_, members_ = ground[:9]
     pipe_radius, qx0, qy0, qside, qnx, qny, qstart, qmembers = ground[11:]
     regs = np.empty(rects.shape[0], dtype=np.int64)
@@ -179,13 +190,11 @@ def _near_extremes(centre, u, radius, radius2, nudge, holes, hx0, hy0, hside, hn
         # point read below, so the ground there is what ground_at reads
         n_regs = _gather(cx, cy, reach, x0_, y0_, side_, nx_, ny_, start_, members_, regs)
         n_pips = _gather(cx, cy, reach, qx0, qy0, qside, qnx, qny, qstart, qmembers, pips)
-        n_rim = 0
         for d in range(n_dirs):
             rim[d, 0], rim[d, 1] = cx + radius * u[d, 0], cy + radius * u[d, 1]
-            ok[d] = _stands(rim[d, 0], rim[d, 1], regs, n_regs, codes, rects, pips, n_pips, pipe_a,
-                            pipe_b, pipe_radius)
-            n_rim += ok[d]
-        n_ok = 0  # the other candidates: holes' sides and pipes
+        n_rim = _stands(rim, n_dirs, regs, n_regs, codes, rects, pips, n_pips, pipe_a, pipe_b,
+                        pipe_radius, ok)
+        n_ends = 0  # the other candidates: holes' sides and pipes
         ix, iy = math.floor((cx - hx0) / hside), math.floor((cy - hy0) / hside)
         if 0 <= ix < hnx and 0 <= iy < hny:
             c = iy * hnx + ix
@@ -200,10 +209,16 @@ def _near_extremes(centre, u, radius, radius2, nudge, holes, hx0, hy0, hside, hn
                         continue
                     for t in (t0, t1):
                         ex, ey = ax + t * (bx - ax), ay + t * (by - ay)
-                        if _stands(ex + nudge * nx[e], ey + nudge * ny[e], regs, n_regs, codes,
-                                   rects, pips, n_pips, pipe_a, pipe_b, pipe_radius):
-                            cand[n_ok, 0], cand[n_ok, 1] = ex, ey
-                            n_ok += 1
+                        ends[n_ends, 0], ends[n_ends, 1] = ex, ey
+                        probe[n_ends, 0], probe[n_ends, 1] = ex + nudge * nx[e], ey + nudge * ny[e]
+                        n_ends += 1
+        _stands(probe, n_ends, regs, n_regs, codes, rects, pips, n_pips, pipe_a, pipe_b, pipe_radius,
+                carried)
+        n_ok = 0
+        for j in range(n_ends):  # the ends whose floor side carries a robot, in order
+            if carried[j]:
+                cand[n_ok, 0], cand[n_ok, 1] = ends[j, 0], ends[j, 1]
+                n_ok += 1
         c = cell_of(cx, cy, px0, py0, pside, pnx, pny)
         lo, hi = (pstart[c], pstart[c + 1]) if c >= 0 else (0, 0)
         for q_at in range(lo, hi):
