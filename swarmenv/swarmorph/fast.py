@@ -71,6 +71,11 @@ def params(dt: float, bot, behaviour, object_at: int, wait: float) -> np.ndarray
                      p.helper_range, p.crowd_range, p.edge_patience, *p.leave_distance, *p.rest_time])
 
 
+_NO_NRT = {"_nrt": False} if hasattr(numba.core.cpu.CPUTargetOptions, "_nrt") else {}
+"""Numba's switch for compiling a helper without its runtime. The helpers allocate nothing,
+and without the runtime a call stops counting references to each row it is passed: the
+compiled steps took twice as long with them (1000 robots: 0.62 -> 0.37 ms)."""
+
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)  # splitmix64's increment and mixers
 _MIX1, _MIX2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
 
@@ -182,7 +187,7 @@ def _glide(act, speed: float, bearing: float, k) -> None:
     act[13] = wrap(bearing)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _glide_clear(o, act, way: float, speed: float, k) -> bool:
     """``OnTerrain._glide_clear``: glide toward ``way`` unless the proximity cones that way see
     something (then stand still); True when it glides."""
@@ -204,7 +209,7 @@ def _lead(way: float) -> int:
     return lead
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _band_end(ground, g, way: float, moving: bool) -> bool:
     """``OnTerrain._band_end`` over a walk's ground memory (floor 0:4, then reflective 4:8)."""
     lead = _lead(way)
@@ -226,7 +231,7 @@ def _turn_to(act, error: float, k) -> bool:
     return False
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _red_ahead(cam, f, k) -> bool:
     if f[S.W_CALM] > 0:
         return False
@@ -237,7 +242,7 @@ def _red_ahead(cam, f, k) -> bool:
     return False
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _must_yield(cam, f, k) -> bool:
     for j in range(cam.shape[0]):
         if cam[j, 0] > 0 and cam[j, 3] == BLUE and cam[j, 1] <= k[K_BESIDE]:
@@ -248,7 +253,7 @@ def _must_yield(cam, f, k) -> bool:
     return _red_ahead(cam, f, k)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _paused(cam, f, k) -> bool:
     if not _red_ahead(cam, f, k):
         f[S.W_PAUSED] = 0.0
@@ -260,7 +265,7 @@ def _paused(cam, f, k) -> bool:
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _task(flag: int, cam, f, n, k) -> bool:
     """True (handled) when it must wait at the task first; False: it ends (Python's part)."""
     if _must_yield(cam, f, k):
@@ -269,7 +274,7 @@ def _task(flag: int, cam, f, n, k) -> bool:
     return False
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _edge(o, g, light: float, cam, f, n, ground, act, k) -> bool:
     """``OnTerrain._edge``; False where it ends the behaviour."""
     side = f[S.W_SIDE]
@@ -341,7 +346,7 @@ def _edge(o, g, light: float, cam, f, n, ground, act, k) -> bool:
     return False
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _robot_ahead(cam, k) -> bool:
     """``OnTerrain._robot_ahead``: a lit LED within ``crowd_range`` in front."""
     for j in range(cam.shape[0]):
@@ -350,7 +355,7 @@ def _robot_ahead(cam, k) -> bool:
     return False
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _leave(f, n, ground, k) -> None:
     """``OnTerrain._leave``: give way, back away (a drawn distance), then rest (a drawn time)."""
     n[S.W_MODE], n[S.W_PHASE] = GIVEWAY, P_AWAY
@@ -360,7 +365,7 @@ def _leave(f, n, ground, k) -> None:
     ground[:] = False  # the way back in is a new approach
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _give_way(o, light: float, f, n, act, k) -> bool:
     """``OnTerrain._give_way``: back away from the light, then rest."""
     if n[S.W_PHASE] == P_AWAY:
@@ -375,7 +380,7 @@ def _give_way(o, light: float, f, n, act, k) -> bool:
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _free(o, g, walk: bool, cam, f, n, leds, ground, act, k) -> bool:
     """``OnTerrain._free`` up to what only Python does; False where it hands over."""
     for s in range(8):
@@ -413,7 +418,7 @@ def _free(o, g, walk: bool, cam, f, n, leds, ground, act, k) -> bool:
     return _go(o, g, walk, light, band, cam, f, n, ground, act, k)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _go(o, g, walk: bool, light: float, band: bool, cam, f, n, ground, act, k) -> bool:
     """``_free`` in mode go, past the pause: objects, bar codes, holes, then wandering."""
     obj_at = int(k[K_OBJECT_AT])
@@ -470,7 +475,7 @@ def _go(o, g, walk: bool, light: float, band: bool, cam, f, n, ground, act, k) -
     return _wander(o, g, not walk, f, n, act, k)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _wander(o, g, phototaxis: bool, f, n, act, k) -> bool:
     """``ScriptController._wander``, and ``OnTerrain.steer_clear`` first."""
     if _is_drop(g[FRONT]) or _is_drop(g[LEFT]) or _is_drop(g[RIGHT]):
@@ -502,7 +507,7 @@ def _wander(o, g, phototaxis: bool, f, n, act, k) -> bool:
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _object(o, cam, f, n, act, k) -> bool:
     """``OnTerrain._object``: face the light, scan sideways across the object, centre behind
     it, back out to where it stops being ahead, then in to the shovel's place; False where the
@@ -554,7 +559,7 @@ def _give_up(f, n, k) -> bool:
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _parent_colour(cam, k) -> int:
     """``OnTerrain.parent_colour``: the colour of the lit LED nearest my gripper's tip, 0 if
     none is within ``parent_reach``."""
@@ -569,7 +574,7 @@ def _parent_colour(cam, k) -> int:
     return colour if best <= k[K_PARENT_REACH] else 0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _entity(o, g, grip: int, box: int, cam, f, n, leds, ground, act, k) -> bool:
     """``OnTerrain._entity``: a robot in an entity (or one that came apart over a hole) drives
     toward the light as one with it; False where it ends, or a rule id is to be read."""
@@ -596,7 +601,7 @@ def _entity(o, g, grip: int, box: int, cam, f, n, leds, ground, act, k) -> bool:
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _retreat(o, g, timed: bool, f, n, act, k) -> bool:
     """``OnTerrain.retreat``: ``Retreat()`` away from the light while a sensor reads reflective
     floor, standing while the way is blocked; ``Retreat(t)`` back for ``f[ARG]`` s, turning
@@ -622,7 +627,7 @@ def _retreat(o, g, timed: bool, f, n, act, k) -> bool:
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _start(o, box: int, grip: int, n) -> bool:
     """``ScriptController._step``'s start: notifications counted; False where a symbol arrives
     or an inbox is to be cleared (Python's lists)."""
@@ -635,7 +640,7 @@ def _start(o, box: int, grip: int, n) -> bool:
     return not o[grip + 2] > 0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _waits(o, op: int, box: int, grip: int, f, n, k) -> bool:
     """A step of ``OpenConnSlot()``, ``ReceiveRuleID()`` or a sent message (``OP_SENT``) that
     only goes on waiting, from past the step's start; False where it hands over."""
@@ -667,7 +672,7 @@ def _holds_on(f, k) -> bool:
     return f[S.TIMER] <= k[K_HOLD_PATIENCE]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _connect(o, g, cam, grip: int, f, n, leds, act, k) -> bool:
     """``Connect()`` (``ScriptController._do`` and ``_approach``) short of gripping, of giving up
     and of wandering (its draws); False where it hands over."""
@@ -761,7 +766,7 @@ def _connect(o, g, cam, grip: int, f, n, leds, act, k) -> bool:
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_NRT)
 def _walk(o, g, cam, op: int, box: int, grip: int, f, n, row_leds, row_ground, act,
           k) -> bool:
     """A step of ``Phototaxis()`` (a free robot's, or an entity's) or ``RandomWalk()`` (a free
