@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -48,12 +48,12 @@ class Links:
     def pending(self, src: int, dst: int | None = None) -> int:
         """Symbols ``src`` still has to send (to ``dst``, or to anyone)."""
         if dst is None:
-            return self.pending_counts()[src]
+            return int(self.pending_counts()[src])
         return len(self._queues.get((src, dst), ()))
 
-    def pending_counts(self) -> list[int]:
-        """Symbols each robot still has to send, to anyone."""
-        out = [0] * self.n
+    def pending_counts(self) -> np.ndarray:
+        """Symbols each robot still has to send, to anyone ``int64[n]``."""
+        out = np.zeros(self.n, dtype=np.int64)
         for (src, _), queue in self._queues.items():
             out[src] += len(queue)
         return out
@@ -108,7 +108,7 @@ class Links:
         self.bits_sent += self.symbol_bits
 
 
-def _linked(connected: Iterable[tuple[int, int]] | np.ndarray):
+def _linked(connected: Iterable[tuple[int, int]] | np.ndarray) -> Callable[[int, int], bool]:
     """Whether robots ``a`` and ``b`` are connected, as a function of the two."""
     if isinstance(connected, np.ndarray):  # the grips: the few queued links looked up in them
         grips = connected

@@ -236,7 +236,7 @@ class AssemblyCore:
         else:
             cam = camera(self.pos, self.angle, leds, r, cfg.camera_view, cfg.camera_seen, cache=self._camera)
         grip = np.stack([np.stack([bots.gripping >= 0, bots.gripped_by()], -1) for bots in self.bots])
-        pending = np.array([links.pending_counts() for links in self.links])
+        pending = np.stack([links.pending_counts() for links in self.links])
         return [self._ground(), self._light(), self._proximity(), cam.reshape(*cam.shape[:2], -1),
                 grip, self.received, pending[..., None]]
 
