@@ -150,6 +150,7 @@ def _rows(lo, hi, out, keep, xy, ang, present, radius, reach, sectors, walls, ci
 def _serial(out, keep, xy, ang, present, radius, reach, sectors, walls, circles,
             circle_radius, circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
             c_start, c_members, threads):
+    # _parallel's arguments (``threads`` unused): cone_proximity calls either alike
     _rows(0, out.shape[0], out, keep, xy, ang, present, radius, reach, sectors, walls, circles,
           circle_radius, circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
           c_start, c_members)
