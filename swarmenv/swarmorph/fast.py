@@ -74,7 +74,7 @@ def params(dt: float, bot, behaviour, object_at: int, wait: float) -> np.ndarray
 _NO_NRT = {"_nrt": False} if hasattr(numba.core.cpu.CPUTargetOptions, "_nrt") else {}
 """Numba's switch for compiling a helper without its runtime. The helpers allocate nothing,
 and without the runtime a call stops counting references to each row it is passed: the
-compiled steps took twice as long with them (1000 robots: 0.62 -> 0.37 ms)."""
+compiled steps took about twice as long with it (1000 robots: 0.61-0.81 -> 0.37-0.39 ms)."""
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)  # splitmix64's increment and mixers
 _MIX1, _MIX2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
