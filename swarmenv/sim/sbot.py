@@ -94,7 +94,6 @@ class SBots:
         self.since = np.zeros(n, dtype=np.int64)  # when each grip formed (a running count)
         self.broken = 0  # connections broken by overload so far
         self._joints: dict[int, tuple[pymunk.Constraint, ...]] = {}
-        self._handles: dict[int, tuple] = {}  # the C constraints of each grip's joints (same order)
 
     def body(self, i: int) -> pymunk.Body:
         return self.world.robots[self.first + i]
@@ -124,8 +123,6 @@ class SBots:
         a, b = self.body(i), self.body(j)
         self._joints[i] = self.world.pin(a, b, (float(point[0]), float(point[1])),
                                          max_force=self.spec.grip_force)
-        if _impulse is not None:
-            self._handles[i] = tuple(c._constraint for c in self._joints[i])
         self.gripping[i] = j
         self.slot[i] = SLOTS.index(slot) if slot is not None else -1
         self.since[i] = self.since.max() + 1
@@ -134,7 +131,6 @@ class SBots:
     def release(self, i: int) -> None:
         """Open robot ``i``'s gripper."""
         joints = self._joints.pop(i, None)
-        self._handles.pop(i, None)
         if joints is not None:
             self.world.unpin(joints)
         self.gripping[i] = -1
@@ -156,8 +152,8 @@ class SBots:
         lever = self.spec.radius + self.spec.grip_reach
         if _impulse is not None:
             get = _impulse
-            gone = [i for i, (pivot, gear) in self._handles.items()
-                    if get(pivot) >= limit or get(gear) >= limit * lever]
+            gone = [i for i, (pivot, gear) in self._joints.items()
+                    if get(pivot._constraint) >= limit or get(gear._constraint) >= limit * lever]
         else:  # pragma: no cover
             gone = [i for i, (pivot, gear) in self._joints.items()
                     if pivot.impulse >= limit or gear.impulse >= limit * lever]
