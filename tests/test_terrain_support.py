@@ -197,7 +197,7 @@ def test_the_compiled_support_extremes_are_those_of_every_candidate_point():
     """Near holes, each footprint's extreme support point in every direction comes from a
     kernel that clips only the holes in reach; it is the first best of every candidate point
     (rim, holes' sides, pipes) that counts, as :func:`_support_points` lists them (in numpy)."""
-    from swarmenv.sim import support
+    from swarmenv.sim import support_kernels
     from swarmenv.sim.ground import grid_arrays
     from swarmenv.sim.terrain import scalable_config
 
@@ -219,12 +219,14 @@ def test_the_compiled_support_extremes_are_those_of_every_candidate_point():
     for nearest in (True, False):  # the two nearest rim samples a direction, or every one
         val, ext = np.empty_like(want_val), np.empty_like(want_ext)
         grid = ground.near_grid(FOOT.radius)
-        support._near_extremes(centre, u, FOOT.radius, FOOT.radius ** 2, FOOT.nudge, ground.holes,
+        support_kernels._near_extremes(centre, u, FOOT.radius, FOOT.radius ** 2, FOOT.nudge, ground.holes,
                                *grid.args(), ground.grid_args(), *ground.pipes()[:2],
                                *grid_arrays(ground.pipe_grid(FOOT.radius)), nearest, val, ext)
         np.testing.assert_array_equal(val, want_val)
         np.testing.assert_array_equal(ext, want_ext)
-    assert support._nearest_only(centre, FOOT)
+    # rounding at these coordinates is far below the heights' step between rim samples: the
+    # kernel's nearest-only rule holds here
+    assert FOOT.radius * (1 - math.cos(2 * math.pi / FOOT.directions)) > 1e-9 * (1 + np.abs(centre).max())
     assert (best >= FOOT.directions).any(1).mean() > 0.2  # sides and pipes: extremes of many
     assert (~ok[:, :FOOT.directions]).any(1).mean() > 0.5  # rim points over holes do not count
 

@@ -22,15 +22,9 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from swarmenv.sim.ground import (
-    FLOOR,
-    HOLE,
-    GroundMap,
-    cell_of,
-    grid_arrays,
-    on_strip,
-)
+from swarmenv.sim.ground import GroundMap, grid_arrays
 from swarmenv.sim.sbot import SBots
+from swarmenv.sim.support_kernels import _depths, _screen, _whole
 
 __all__ = ["Falls", "FootSpec", "RimCache", "StoodStill", "entity_labels", "support_depth", "unsupported"]
 
@@ -91,239 +85,6 @@ def _components(gripping, alive, out) -> None:
             out[w, i] = _root(parent, w * r + i) if alive[w, i] else -1
 
 
-@numba.njit(cache=True, fastmath=False, inline="always")
-def _clip(ax, ay, bx, by, cx, cy, radius, radius2):
-    """``clip_to_disc``'s arithmetic for one segment and one disc: t0, t1, whether it meets."""
-    d0, d1 = bx - ax, by - ay
-    f0, f1 = ax - cx, ay - cy
-    dd = max(d0 * d0 + d1 * d1, 1e-18)
-    half_b = (f0 * d0 + f1 * d1) / dd
-    disc = half_b * half_b - ((f0 * f0 + f1 * f1) - radius2) / dd
-    root = np.sqrt(max(disc, 0.0))
-    t0 = min(max(-half_b - root, 0.0), 1.0)
-    t1 = min(max(-half_b + root, 0.0), 1.0)
-    return t0, t1, disc > 0.0 and t1 > t0
-
-
-@numba.njit(cache=True, fastmath=False)
-def _gather(cx, cy, reach, x0, y0, side, nx, ny, start, members, out) -> int:
-    """The members, once each and in ascending order, of the grid cells that the box of
-    ``reach`` round (cx, cy) meets, into ``out``; how many."""
-    if nx == 0:
-        return 0
-    n = 0
-    ix0 = min(max(math.floor((cx - reach - x0) / side), 0), nx - 1)
-    ix1 = min(max(math.floor((cx + reach - x0) / side), 0), nx - 1)
-    iy0 = min(max(math.floor((cy - reach - y0) / side), 0), ny - 1)
-    iy1 = min(max(math.floor((cy + reach - y0) / side), 0), ny - 1)
-    for iy in range(iy0, iy1 + 1):
-        for ix in range(ix0, ix1 + 1):
-            c = iy * nx + ix
-            for m in range(start[c], start[c + 1]):
-                k = members[m]
-                at = n  # insertion into the sorted list, skipping one already there
-                while at > 0 and out[at - 1] > k:
-                    at -= 1
-                if at > 0 and out[at - 1] == k:
-                    continue
-                for j in range(n, at, -1):
-                    out[j] = out[j - 1]
-                out[at] = k
-                n += 1
-    return n
-
-
-@numba.njit(cache=True, fastmath=False)
-def _stands(pts, n_pts, regs, n_regs, codes, rects, pips, n_pips, pipe_a, pipe_b, pipe_radius, out) -> int:
-    """``out[j]``: whether the ground carries a robot at point ``pts[j]`` (no hole, no pipe's
-    strip) for the first ``n_pts`` points, from the regions and pipes gathered round them:
-    :meth:`~swarmenv.sim.ground.GroundMap.ground_at`'s arithmetic. How many it carries. (All
-    points in one call: a call a point, with these arrays, cost more than the test.)"""
-    n_ok = 0
-    for p in range(n_pts):
-        x, y = pts[p, 0], pts[p, 1]
-        code = FLOOR
-        for j in range(n_regs):
-            k = regs[j]
-            if x >= rects[k, 0] and x < rects[k, 2] and y >= rects[k, 1] and y < rects[k, 3]:
-                code = codes[k]  # the last region painted over the point
-        ok = code != HOLE
-        if ok:
-            for j in range(n_pips):
-                if on_strip(x, y, pips[j], pipe_a, pipe_b, pipe_radius):
-                    ok = False
-                    break
-        out[p] = ok
-        n_ok += ok
-    return n_ok
-
-
-@numba.njit(cache=True, fastmath=False)
-def _near_extremes(centre, u, radius, radius2, nudge, holes, hx0, hy0, hside, hnx, hny, hstart,
-                   hmembers, ground, pipe_a, pipe_b, px0, py0, pside, pnx, pny, pstart, pmembers,
-                   nearest_only, val, ext):
-    """Each footprint's support extreme in every direction ``u[D]``, for footprints round
-    ``centre[M]`` that reach a hole: the value and the point of the first best candidate in
-    this order: the rim's samples over ground, then the ends of each hole's sides inside the
-    footprint whose floor side carries a robot (holes in index order, sides bottom, right, top,
-    left), then the ends of the pipes' top lines inside it. Only the holes and pipes whose
-    grown box holds the centre (grids ``h…``, ``p…``) are clipped; the others miss the
-    footprint. ``nearest_only``: the rim's samples are far enough apart, beside the rounding of
-    these coordinates, that only the two nearest a direction can be its extreme."""
-    n_dirs = u.shape[0]
-    cand = np.empty((8 * holes.shape[0] + 2 * pipe_a.shape[0], 2))
-    rim = np.empty((n_dirs, 2))
-    ok = np.empty(n_dirs, dtype=np.bool_)
-    ends = np.empty((8 * holes.shape[0], 2))  # where holes' sides leave the footprint
-    probe = np.empty((8 * holes.shape[0], 2))  # and beside each, on the side's floor side
-    carried = np.empty(8 * holes.shape[0], dtype=np.bool_)
-    codes, rects, x0_, y0_, side_, nx_, ny_, start_, members_ = ground[:9]
-    pipe_radius, qx0, qy0, qside, qnx, qny, qstart, qmembers = ground[11:]
-    regs = np.empty(rects.shape[0], dtype=np.int64)
-    pips = np.empty(pipe_a.shape[0], dtype=np.int64)
-    reach = radius * (1 + 1e-6) + 2 * nudge + 1e-9  # every point read lies this near the centre
-    nx = (0.0, 1.0, 0.0, -1.0)  # outward normals of a hole's bottom, right, top, left sides
-    ny = (-1.0, 0.0, 1.0, 0.0)
-    for m in range(centre.shape[0]):
-        cx, cy = centre[m, 0], centre[m, 1]
-        # the regions and pipes of the cells the footprint's box meets: every one that holds a
-        # point read below, so the ground there is what ground_at reads
-        n_regs = _gather(cx, cy, reach, x0_, y0_, side_, nx_, ny_, start_, members_, regs)
-        n_pips = _gather(cx, cy, reach, qx0, qy0, qside, qnx, qny, qstart, qmembers, pips)
-        for d in range(n_dirs):
-            rim[d, 0], rim[d, 1] = cx + radius * u[d, 0], cy + radius * u[d, 1]
-        n_rim = _stands(rim, n_dirs, regs, n_regs, codes, rects, pips, n_pips, pipe_a, pipe_b,
-                        pipe_radius, ok)
-        n_ends = 0  # the other candidates: holes' sides and pipes
-        ix, iy = math.floor((cx - hx0) / hside), math.floor((cy - hy0) / hside)
-        if 0 <= ix < hnx and 0 <= iy < hny:
-            c = iy * hnx + ix
-            for k_at in range(hstart[c], hstart[c + 1]):
-                x0, y0, x1, y1 = holes[hmembers[k_at]]
-                xs = (x0, x1, x1, x0, x0)
-                ys = (y0, y0, y1, y1, y0)
-                for e in range(4):
-                    ax, ay, bx, by = xs[e], ys[e], xs[e + 1], ys[e + 1]
-                    t0, t1, meets = _clip(ax, ay, bx, by, cx, cy, radius, radius2)
-                    if not meets:
-                        continue
-                    for t in (t0, t1):
-                        ex, ey = ax + t * (bx - ax), ay + t * (by - ay)
-                        ends[n_ends, 0], ends[n_ends, 1] = ex, ey
-                        probe[n_ends, 0], probe[n_ends, 1] = ex + nudge * nx[e], ey + nudge * ny[e]
-                        n_ends += 1
-        _stands(probe, n_ends, regs, n_regs, codes, rects, pips, n_pips, pipe_a, pipe_b, pipe_radius,
-                carried)
-        n_ok = 0
-        for j in range(n_ends):  # the ends whose floor side carries a robot, in order
-            if carried[j]:
-                cand[n_ok, 0], cand[n_ok, 1] = ends[j, 0], ends[j, 1]
-                n_ok += 1
-        c = cell_of(cx, cy, px0, py0, pside, pnx, pny)
-        lo, hi = (pstart[c], pstart[c + 1]) if c >= 0 else (0, 0)
-        for q_at in range(lo, hi):
-            q = pmembers[q_at]
-            ax, ay, bx, by = pipe_a[q, 0], pipe_a[q, 1], pipe_b[q, 0], pipe_b[q, 1]
-            t0, t1, meets = _clip(ax, ay, bx, by, cx, cy, radius, radius2)
-            if meets:
-                for t in (t0, t1):
-                    cand[n_ok, 0], cand[n_ok, 1] = ax + t * (bx - ax), ay + t * (by - ay)
-                    n_ok += 1
-        for d in range(n_dirs):
-            if n_ok == 0 and n_rim == 0:  # argmax over nothing but -inf: the first rim point
-                val[m, d] = -np.inf
-                ext[m, d, 0], ext[m, d, 1] = rim[0, 0], rim[0, 1]
-                continue
-            # Of the rim points that count, only the nearest to direction d on either side can
-            # be its extreme: any farther one lies lower by at least radius·(1 − cos(2π/D)), far
-            # beyond rounding. The two are taken in index order, the other candidates after them,
-            # and a later one wins only when strictly higher: the first best of them all.
-            best, best_x, best_y = -np.inf, 0.0, 0.0
-            found = False
-            if n_rim and nearest_only:
-                for j in range(n_dirs // 2 + 1):
-                    k0, k1 = (d - j) % n_dirs, (d + j) % n_dirs
-                    if ok[k0] or ok[k1]:
-                        break
-                for k in (min(k0, k1), max(k0, k1)):
-                    if ok[k]:
-                        v = rim[k, 0] * u[d, 0] + rim[k, 1] * u[d, 1]
-                        if not found or v > best:
-                            best, best_x, best_y, found = v, rim[k, 0], rim[k, 1], True
-            elif n_rim:
-                for k in range(n_dirs):
-                    if ok[k]:
-                        v = rim[k, 0] * u[d, 0] + rim[k, 1] * u[d, 1]
-                        if not found or v > best:
-                            best, best_x, best_y, found = v, rim[k, 0], rim[k, 1], True
-            for j in range(n_ok):
-                v = cand[j, 0] * u[d, 0] + cand[j, 1] * u[d, 1]
-                if not found or v > best:
-                    best, best_x, best_y, found = v, cand[j, 0], cand[j, 1], True
-            val[m, d] = best
-            ext[m, d, 0], ext[m, d, 1] = best_x, best_y
-
-
-@numba.njit(cache=True, fastmath=False)
-def _rim_extremes(p, u, radius, ext, val):
-    """A footprint's extreme points ``p + radius·u`` in every direction, and their values."""
-    for i in range(p.shape[0]):
-        for d in range(u.shape[0]):
-            ex, ey = p[i, 0] + radius * u[d, 0], p[i, 1] + radius * u[d, 1]
-            ext[i, d, 0], ext[i, d, 1] = ex, ey
-            val[i, d] = ex * u[d, 0] + ey * u[d, 1]
-
-
-@numba.njit(cache=True, fastmath=False)
-def _hull_depths(order, starts, count, val, ext, com, depth):
-    """Each entity's depth: its extreme point in every direction is its first member's (in
-    index order) with the best value, and the depth is the least distance from its centre of
-    mass to the lines through consecutive extreme points (−inf without two distinct points
-    or with a direction it has no support in)."""
-    n_dirs = val.shape[1]
-    a = np.empty((n_dirs, 2))
-    for e in range(starts.shape[0]):
-        s0, s1 = starts[e], starts[e] + count[e]
-        finite = True
-        for d in range(n_dirs):
-            top = val[order[s0], d]
-            for q in range(s0 + 1, s1):
-                top = max(top, val[order[q], d])
-            finite = finite and math.isfinite(top)
-            w = order[s0]
-            for q in range(s0, s1):
-                if val[order[q], d] == top:
-                    w = order[q]
-                    break
-            a[d, 0], a[d, 1] = ext[w, d, 0], ext[w, d, 1]
-        best, edge = np.inf, False
-        for d in range(n_dirs):
-            nxt = (d + 1) % n_dirs
-            sx, sy = a[nxt, 0] - a[d, 0], a[nxt, 1] - a[d, 1]
-            length = np.sqrt(sx * sx + sy * sy)
-            if length > 1e-9:
-                edge = True
-                rx, ry = com[e, 0] - a[d, 0], com[e, 1] - a[d, 1]
-                best = min(best, (sx * ry - sy * rx) / length)
-        depth[e] = best if edge and finite else -np.inf
-
-
-def _nearest_only(centre: np.ndarray, foot: FootSpec) -> bool:
-    """Whether neighbouring rim samples' heights differ (radius·(1 − cos(2π/D))) by far more than
-    the rounding of a height at these coordinates."""
-    gap = foot.radius * (1 - math.cos(2 * math.pi / foot.directions))
-    return bool(gap > 1e-9 * (1.0 + float(np.abs(centre).max(initial=0.0))))
-
-
-def _centres_of_mass(p: np.ndarray, ent: np.ndarray, n_ent: int) -> tuple[np.ndarray, np.ndarray]:
-    """Robots per entity ``[n_ent]`` and each entity's centre of mass ``[n_ent, 2]`` (the mean
-    of its robots' centres ``p[n, 2]``, ``ent[n]`` their entities; NaN for an empty one)."""
-    count = np.bincount(ent, minlength=n_ent)
-    with np.errstate(invalid="ignore"):
-        com = np.stack([np.bincount(ent, p[:, k], n_ent) for k in (0, 1)], -1) / count[:, None]
-    return count, com
-
-
 class RimCache:
     """The support extremes of footprints that reach a hole, kept per robot (flat index over
     ``[B, R]``) while its centre stays exactly where it was: they depend on nothing but the
@@ -335,25 +96,14 @@ class RimCache:
         self.centre = np.zeros((robots, 2))
         self.val = np.empty((robots, directions))
         self.ext = np.empty((robots, directions, 2))
-        self.nearest_only: bool | None = None
-        self.traced = 0
-        """Footprints traced so far (the misses)."""
+        self.state = np.array([-1, 0], dtype=np.int64)
+        """Whether the traces kept are of nearest-only rims (−1: none yet), and how many
+        footprints were traced so far."""
 
-    def extremes(self, rows: np.ndarray, centre: np.ndarray, nearest_only: bool,
-                 trace) -> tuple[np.ndarray, np.ndarray]:
-        """Values ``[m, D]`` and points ``[m, D, 2]`` for robots ``rows`` at ``centre[m, 2]``:
-        cached where the centre's bits are unchanged, else ``trace(centres)``."""
-        if rows.size and rows.max() >= self.valid.size:
-            raise ValueError(f"robot {rows.max()} is beyond this cache of {self.valid.size} robots")
-        if nearest_only != self.nearest_only:
-            self.valid[:], self.nearest_only = False, nearest_only
-        same = self.valid[rows] & (self.centre[rows].view(np.int64) == centre.view(np.int64)).all(1)
-        miss = rows[~same]
-        if len(miss):
-            self.val[miss], self.ext[miss] = trace(np.ascontiguousarray(centre[~same]))
-            self.centre[miss], self.valid[miss] = centre[~same], True
-            self.traced += len(miss)
-        return self.val[rows], self.ext[rows]
+    @property
+    def traced(self) -> int:
+        """Footprints traced so far (the misses)."""
+        return int(self.state[1])
 
 
 @functools.cache
@@ -374,43 +124,32 @@ def support_depth(pos: np.ndarray, labels: np.ndarray, ground: GroundMap,
     directions, and the depth is the least distance from the centre of mass to the lines
     through consecutive extreme points: the hull's sides. A robot whose footprint reaches
     no hole stands on all of it, a disc, whose extreme points are exact. ``cache`` keeps the
-    traced footprints of robots that have not moved (the same answers).
+    traced footprints of robots that have not moved (the same answers). One compiled pass.
     """
-    flat, lab = pos.reshape(-1, 2), labels.ravel()
-    idx = np.flatnonzero(lab >= 0)
-    out = np.full(lab.shape, np.nan)
-    if not len(idx):
-        return out.reshape(labels.shape)
-    p = flat[idx]
-    seen = np.zeros(lab.size, dtype=bool)  # labels are flat indices: rank them without a sort
-    seen[lab[idx]] = True
-    ent = (np.cumsum(seen) - 1)[lab[idx]]  # np.unique's inverse: each label's rank
-    n_ent = int(ent.max()) + 1
-    count, com = _centres_of_mass(p, ent, n_ent)
-    u = _directions(foot.directions)                                     # [D, 2]
-    ext, val = np.empty((len(p), len(u), 2)), np.empty((len(p), len(u)))
-    _rim_extremes(p, u, foot.radius, ext, val)                           # [n, D, 2], [n, D]
-    near = ground.near_hole(p, foot.radius)
-    if near.any():
-        centre = np.ascontiguousarray(p[near])
-        nearest_only = _nearest_only(centre, foot)
-
-        def trace(c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            v, e = np.empty((len(c), len(u))), np.empty((len(c), len(u), 2))
-            _near_extremes(c, u, foot.radius, foot.radius ** 2, foot.nudge, ground.holes,
-                           *ground.near_grid(foot.radius).args(), ground.grid_args(),
-                           *ground.pipes()[:2], *grid_arrays(ground.pipe_grid(foot.radius)),
-                           nearest_only, v, e)
-            return v, e
-
-        val[near], ext[near] = (trace(centre) if cache is None
-                                else cache.extremes(idx[near], centre, nearest_only, trace))
-    order = np.argsort(ent, kind="stable")
-    starts = np.concatenate(([0], np.cumsum(count)[:-1]))
-    depth = np.empty(n_ent)
-    _hull_depths(order, starts, count, val, ext, com, depth)
-    out[idx] = depth[ent]
+    flat = np.ascontiguousarray(pos, dtype=np.float64).reshape(-1, 2)
+    lab = np.ascontiguousarray(labels, dtype=np.int64).reshape(-1)
+    if cache is not None and cache.valid.size < lab.size and (lab[cache.valid.size:] >= 0).any():
+        beyond = cache.valid.size + int(np.flatnonzero(lab[cache.valid.size:] >= 0).max())
+        raise ValueError(f"robot {beyond} is beyond this cache of {cache.valid.size} robots")
+    out = np.empty(lab.size)
+    _depths(flat, lab, *_trace_args(ground, foot), cache is not None,
+            *((cache.valid, cache.centre, cache.val, cache.ext, cache.state) if cache is not None
+              else _NO_CACHE), out)
     return out.reshape(labels.shape)
+
+
+_NO_CACHE = (np.zeros(0, dtype=bool), np.zeros((0, 2)), np.zeros((0, 1)), np.zeros((0, 1, 2)),
+             np.array([-1, 0], dtype=np.int64))
+
+
+def _trace_args(ground: GroundMap, foot: FootSpec) -> tuple:
+    """What :func:`~swarmenv.sim.support_kernels._depths` takes of the ground and the feet."""
+    # neighbouring rim samples' heights differ by this: far more than rounding, only the two
+    # nearest a direction can be its extreme
+    gap = foot.radius * (1 - math.cos(2 * math.pi / foot.directions))
+    return (_directions(foot.directions), foot.radius, foot.radius ** 2, foot.nudge, gap,
+            ground.holes, ground.near_grid(foot.radius).args(), ground.grid_args(),
+            *ground.pipes()[:2], grid_arrays(ground.pipe_grid(foot.radius)))
 
 
 def _on_whole_discs(p: np.ndarray, lab: np.ndarray, n_labels: int, ground: GroundMap,
@@ -425,39 +164,38 @@ def _on_whole_discs(p: np.ndarray, lab: np.ndarray, n_labels: int, ground: Groun
     side's length, at most H's diameter, 2·(the farthest centre from the centre of mass +
     radius). The centre of mass is then at least radius − (that + radius)·tan(π/D) inside the
     traced hull: past ``margin``, it stands."""
-    touched = np.bincount(lab, weights=ground.near_hole(p, foot.radius), minlength=n_labels) > 0
-    _, com = _centres_of_mass(p, lab, n_labels)
-    off = p - com[lab]
-    far = np.zeros(n_labels)
-    np.maximum.at(far, lab, np.sqrt(off[:, 0] * off[:, 0] + off[:, 1] * off[:, 1]))
-    depth = foot.radius - (far + foot.radius) * math.tan(math.pi / foot.directions)
-    return (~touched & (depth > foot.margin + 1e-6))[lab]
+    out = np.empty(len(p), dtype=bool)
+    _whole(np.ascontiguousarray(p[:, 0], dtype=np.float64), np.ascontiguousarray(p[:, 1], dtype=np.float64),
+           np.ascontiguousarray(lab, dtype=np.int64), n_labels, *_screen_args(ground, foot), out)
+    return out
+
+
+def _screen_args(ground: GroundMap, foot: FootSpec) -> tuple:
+    """What :func:`_on_whole_discs`'s test takes after the robots: radius, tan(π/D), the bar,
+    the holes and their grid."""
+    return (foot.radius, math.tan(math.pi / foot.directions), foot.margin + 1e-6, ground.holes,
+            *ground.near_grid(foot.radius).args())
 
 
 class StoodStill:
-    """Which entities are as they were at the last check (:meth:`steady`): none of their robots
-    moved (bit for bit), none joined or left. Support depends on nothing else (the ground does
-    not change), and every entity that did not stand then fell, so these stand again: nothing
-    to trace. Call it at every check of one swarm, or its memory is stale."""
+    """The entities as they were at the last check: their labels and the bits of their robots'
+    centres. An entity none of whose robots moved (bit for bit), none joined or left, is not
+    checked again: support depends on nothing else (the ground does not change), and every
+    entity that did not stand then fell, so these stand again. Call it at every check of one
+    swarm (:func:`unsupported`), or its memory is stale."""
 
     def __init__(self) -> None:
         self.labels: np.ndarray | None = None
+        """Flat entity labels ``[n]`` at the last check (−1: out of play)."""
         self.bits: np.ndarray | None = None
+        """The bits of the robots' centres ``int64[n, 2]`` at the last check."""
 
-    def steady(self, pos: np.ndarray, labels: np.ndarray) -> np.ndarray:
-        """Robots ``[n]`` (centres ``pos[n, 2]``, flat entity labels ``labels[n]``, −1 for
-        robots out of play) whose entity is the one that stood at the last call."""
-        bits = np.ascontiguousarray(pos, dtype=np.float64).view(np.int64)
-        if self.labels is None or self.labels.shape != labels.shape:
-            out = np.zeros(labels.shape, dtype=bool)
-        else:
-            changed = (labels != self.labels) | (bits != self.bits).any(1)
-            dirty = np.zeros(labels.size + 1, dtype=bool)  # label −1 marks the spare last slot
-            dirty[labels[changed]] = True
-            dirty[self.labels[changed]] = True  # an entity a robot left
-            out = (labels >= 0) & ~dirty[labels]
-        self.labels, self.bits = labels.copy(), bits.copy()
-        return out
+    def _bind(self, n: int) -> bool:
+        """Arrays for ``n`` robots; whether they hold the last check's."""
+        if self.labels is not None and self.labels.shape == (n,):
+            return True
+        self.labels, self.bits = np.full(n, -1, dtype=np.int64), np.zeros((n, 2), dtype=np.int64)
+        return False
 
 
 def unsupported(pos: np.ndarray, gripping: np.ndarray, alive: np.ndarray, ground: GroundMap,
@@ -465,19 +203,16 @@ def unsupported(pos: np.ndarray, gripping: np.ndarray, alive: np.ndarray, ground
                 still: StoodStill | None = None) -> np.ndarray:
     """Which live robots ``[B, R]`` belong to an entity that does not stand (see module);
     ``cache`` as :func:`support_depth`'s; with ``still`` (kept from check to check) the
-    entities as they stood at the last check are not checked again."""
+    entities as they stood at the last check are not checked again. The entities on their
+    whole discs (:func:`_on_whole_discs`) are not traced."""
     labels = entity_labels(gripping, alive).ravel()
-    flat = pos.reshape(-1, 2)
-    check = labels >= 0
-    if still is not None:
-        check &= ~still.steady(flat, labels)
-    live = np.flatnonzero(check)
-    whole = np.zeros(labels.size, dtype=bool)
-    if len(live):
-        whole[live] = _on_whole_discs(flat[live], labels[live], labels.size, ground, foot)
-    labels = np.where(whole | ~check, -1, labels).reshape(alive.shape)
-    depth = support_depth(pos, labels, ground, foot, cache)
-    return alive & (check & ~whole).reshape(alive.shape) & ~(depth >= foot.margin)
+    flat = np.ascontiguousarray(pos, dtype=np.float64).reshape(-1, 2)
+    still = still if still is not None else StoodStill()
+    known = still._bind(labels.size)
+    keep = np.empty(labels.size, dtype=np.int64)
+    _screen(flat, labels, known, still.labels, still.bits, *_screen_args(ground, foot), keep)
+    depth = support_depth(flat, keep, ground, foot, cache)
+    return alive & (keep >= 0).reshape(alive.shape) & ~(depth >= foot.margin).reshape(alive.shape)
 
 
 class Falls:
