@@ -121,6 +121,36 @@ def test_an_overloaded_connection_breaks_cleanly_and_a_normal_one_holds():
     assert len(weak.world.space.constraints) == 2 * 2  # only the drives are left
 
 
+def test_grips_overloaded_at_once_break_in_the_order_they_formed():
+    # three equal tugs of war, gripped in the order 5, 1, 3: they break in the same step, and
+    # check_loads (a compiled read of the joints' C impulses) names them in that order, the
+    # order the joints' removal must keep (it reorders the space's joints)
+    weak = dataclasses.replace(SBotSpec(), grip_force=2.0)
+    poses = []
+    for y in (1.0, 2.0, 3.0):
+        poses += [(2.0, y, 0.0), _behind(2.0, y, gap=0.002, spec=weak)]
+    rig = Rig(poses, spec=weak)
+    for i in (5, 1, 3):
+        assert rig.grip(i) == i - 1
+    wheels = np.array([[1, 1], [-1, -1]] * 3, dtype=float)
+    broke = []
+    for _ in range(50):
+        vel, omega = wheel_velocities((wheels[None] + 1) / 2, rig.angle[None], weak.robot)
+        rig.io.drive(vel, omega)
+        rig.io.step(DT, SUB)
+        rig.io.read()
+        limit = 0.999 * weak.grip_force * DT / SUB
+        lever = weak.radius + weak.grip_reach
+        want = [i for i, (pivot, gear) in rig.bots._joints.items()
+                if pivot.impulse >= limit or gear.impulse >= limit * lever]
+        got = rig.bots.check_loads(DT / SUB)
+        assert got == want
+        broke += got
+        if got:
+            break
+    assert broke == [5, 1, 3] and rig.bots.broken == 3 and not rig.bots._handles.any()
+
+
 def test_stress_10000_steps_of_random_grips_and_drives():
     spec = dataclasses.replace(SBotSpec(), grip_force=3.0)
     rng = np.random.default_rng(7)

@@ -2,21 +2,43 @@
 
 from __future__ import annotations
 
+import ctypes
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import pymunk
 
 from swarmenv.sim.world import RobotSpec, World
 
-try:  # pymunk's own cffi: check_loads reads every grip's impulses each step, without the property's cost
+try:  # pymunk's own C function: check_loads reads every grip's impulses in one compiled pass
+    from pymunk._chipmunk_cffi import ffi as _ffi
     from pymunk._chipmunk_cffi import lib as _lib
-    _impulse = _lib.cpConstraintGetImpulse
+    _IMPULSE = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_uint64)(
+        int(_ffi.cast("uintptr_t", _ffi.addressof(_lib, "cpConstraintGetImpulse"))))
 except (ImportError, AttributeError):  # pragma: no cover - other pymunk builds read the property
-    _impulse = None
+    _IMPULSE = None
 
 __all__ = ["COLOURS", "LED_RGB", "SLOTS", "SLOT_BEARINGS", "SBotSpec", "SBots", "slot_of"]
+
+
+def _handle(joint: pymunk.Constraint) -> int:
+    """The address of a joint's C struct."""
+    return int(_ffi.cast("uintptr_t", joint._constraint))
+
+
+@numba.njit(cache=True)
+def _overloaded(impulse, handles, limit, torque_limit, out) -> int:
+    """Robots whose grip (C joints ``handles[i]``: pivot, gear; 0 for none) took an impulse
+    ``impulse(joint)`` of at least ``limit`` (pivot) or ``torque_limit`` (gear), into ``out``;
+    how many."""
+    n = 0
+    for i in range(handles.shape[0]):
+        if handles[i, 0] and (impulse(handles[i, 0]) >= limit or impulse(handles[i, 1]) >= torque_limit):
+            out[n] = i
+            n += 1
+    return n
 
 SLOTS = ("front-left", "left", "back-left", "back", "back-right", "right", "front-right")
 """Connection slots on the ring, every 45° counter-clockwise from the front (the gripper)."""
@@ -94,6 +116,8 @@ class SBots:
         self.since = np.zeros(n, dtype=np.int64)  # when each grip formed (a running count)
         self.broken = 0  # connections broken by overload so far
         self._joints: dict[int, tuple[pymunk.Constraint, ...]] = {}
+        # the joints' C structs, for check_loads' compiled pass (row i: robot i's grip; 0: none)
+        self._handles = np.zeros((n, 2), dtype=np.uint64)
 
     def body(self, i: int) -> pymunk.Body:
         return self.world.robots[self.first + i]
@@ -123,6 +147,8 @@ class SBots:
         a, b = self.body(i), self.body(j)
         self._joints[i] = self.world.pin(a, b, (float(point[0]), float(point[1])),
                                          max_force=self.spec.grip_force)
+        if _IMPULSE is not None:
+            self._handles[i] = [_handle(joint) for joint in self._joints[i]]
         self.gripping[i] = j
         self.slot[i] = SLOTS.index(slot) if slot is not None else -1
         self.since[i] = self.since.max() + 1
@@ -133,6 +159,7 @@ class SBots:
         joints = self._joints.pop(i, None)
         if joints is not None:
             self.world.unpin(joints)
+            self._handles[i] = 0
         self.gripping[i] = -1
         self.slot[i] = -1
 
@@ -150,10 +177,12 @@ class SBots:
         seconds; returns the robots whose grip broke."""
         limit = 0.999 * self.spec.grip_force * dt  # a saturated joint is overloaded
         lever = self.spec.radius + self.spec.grip_reach
-        if _impulse is not None:
-            get = _impulse
-            gone = [i for i, (pivot, gear) in self._joints.items()
-                    if get(pivot._constraint) >= limit or get(gear._constraint) >= limit * lever]
+        if _IMPULSE is not None:
+            out = np.empty(self.n, dtype=np.int64)
+            hit = out[:_overloaded(_IMPULSE, self._handles, limit, limit * lever, out)]
+            # released in the order the grips formed (as the joints' dict holds them): a
+            # removal reorders the space's joints, and so the solver's sums
+            gone = [int(i) for i in hit[np.argsort(self.since[hit])]]
         else:  # pragma: no cover
             gone = [i for i, (pivot, gear) in self._joints.items()
                     if pivot.impulse >= limit or gear.impulse >= limit * lever]
