@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -180,8 +181,19 @@ def test_large_batches_run_threaded_with_the_same_readings(monkeypatch):
     pos, angle = rng.uniform(0.0, 1.0, (48, 12, 2)), rng.uniform(-4.0, 4.0, (48, 12))
     kw = dict(present=rng.random((48, 12)) > 0.1, circles=rng.uniform(0.0, 1.0, (48, 2, 2)),
               circle_radius=0.1, reflectivity=1.5, wall_inset=0.05)
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("numba has one thread here")
+    ran = []
+    kernel = proximity._parallel
+    monkeypatch.setattr(proximity, "_parallel", lambda *a: ran.append(1) or kernel(*a))
+    numba.set_num_threads(2)
     threaded = cone_proximity(pos, angle, R, REACH, 1.0, **kw)
-    assert angle.size >= proximity._PARALLEL_ROWS and threaded.any()
+    assert angle.size >= proximity._PARALLEL_ROWS and threaded.any() and ran == [1]
+    numba.set_num_threads(1)  # one thread: the serial kernel (no runtime), the same readings
+    serial = cone_proximity(pos, angle, R, REACH, 1.0, **kw)
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    assert ran == [1]
+    np.testing.assert_array_equal(serial, threaded)
     monkeypatch.setattr(proximity, "_PARALLEL_ROWS", 10**9)
     np.testing.assert_array_equal(cone_proximity(pos, angle, R, REACH, 1.0, **kw), threaded)
     np.testing.assert_allclose(threaded[:2], reference(pos[:2], angle[:2], R, REACH, 1.0,

@@ -7,6 +7,7 @@ import math
 import numba
 import numpy as np
 
+from swarmenv._jit import NO_NRT
 from swarmenv.sensing.angles import wrap
 from swarmenv.sensing.grid import cell, grid
 
@@ -40,7 +41,7 @@ def objects_ahead(pos: np.ndarray, angle: np.ndarray, objects: np.ndarray, radiu
     return out
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, **NO_NRT)
 def _kernel(pos, angle, objects, radius, object_radius, reach, cone, side, nx, ny, start, members,
             out) -> None:
     for w in range(pos.shape[0]):

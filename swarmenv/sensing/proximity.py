@@ -9,6 +9,7 @@ import numpy as np
 from numba import prange
 from numpy.typing import ArrayLike
 
+from swarmenv._jit import NO_NRT
 from swarmenv.sensing.geometry import _GEOM_CIRCLE, _GEOM_HALFPLANE, _ray_entry
 from swarmenv.sensing.grid import calm, cell, grid, mark
 
@@ -66,26 +67,27 @@ def _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading, c
 
 
 @numba.njit(cache=True, fastmath=False, inline="always")
-def _fold_cells(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading, centres, skip,
+def _fold_cells(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading, centres, b, skip,
                 rc, rr, radius, side, nx, ny, start, members) -> None:
-    """Fold in the discs (``centres[K, 2]``, radius ``rc``, read up to ``rr``) of the grid cells
-    round (px, py), all but disc ``skip``."""
+    """Fold in the discs (``centres[b, K, 2]``, radius ``rc``, read up to ``rr``) of world
+    ``b``'s grid cells (``start[b]``, ``members[b]``) round (px, py), all but disc ``skip``."""
     ix, iy = cell(px, side, nx), cell(py, side, ny)
     for cy_ in range(max(iy - 1, 0), min(iy + 2, ny)):
         for cx_ in range(max(ix - 1, 0), min(ix + 2, nx)):
             c = cy_ * nx + cx_
-            for m in range(start[c], start[c + 1]):
-                j = members[m]
+            for m in range(start[b, c], start[b, c + 1]):
+                j = members[b, m]
                 if j != skip:
                     _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading,
-                           centres[j, 0], centres[j, 1], rc, rr, radius)
+                           centres[b, j, 0], centres[b, j, 1], rc, rr, radius)
 
 
 @numba.njit(cache=True, fastmath=False, inline="always")
-def _robot(out, row, scratch, xy, ang, present, radius, reach, sectors, walls, circles, circle_radius,
-           circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny, c_start, c_members):
-    """The readings ``out[row]`` of robot ``row`` (flat over worlds × robots); ``scratch[3,
-    sectors]`` is room for its rays and their hits."""
+def _robot(out, row, ray_x, ray_y, entry, xy, ang, present, radius, reach, sectors, walls, circles,
+           circle_radius, circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny, c_start,
+           c_members):
+    """The readings ``out[row]`` of robot ``row`` (flat over worlds × robots); ``ray_x``,
+    ``ray_y`` and ``entry`` (``[sectors]`` each) are room for its rays and their hits."""
     n_robots = ang.shape[1]
     b = row // n_robots
     i = row % n_robots
@@ -96,23 +98,19 @@ def _robot(out, row, scratch, xy, ang, present, radius, reach, sectors, walls, c
     px = xy[b, i, 0]
     py = xy[b, i, 1]
     heading = ang[b, i]
-    ray_x = scratch[0]
-    ray_y = scratch[1]
-    entry = scratch[2]
     ray_x[0] = np.nan  # the rays, once something is within reach (for a robot with nothing near: never)
     n_circles = circles.shape[1]
     if nx > 0:  # the robots of the 3 × 3 cells round mine; farther ones are out of reach
-        _fold_cells(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading, xy[b], i,
-                    radius, reach, radius, side, nx, ny, start[b], members[b])
+        _fold_cells(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading, xy, b, i,
+                    radius, reach, radius, side, nx, ny, start, members)
     else:
         for j in range(n_robots):
             if j != i and present[b, j]:
                 _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading,
                        xy[b, j, 0], xy[b, j, 1], radius, reach, radius)
     if nx > 0:  # the circles of the 3 × 3 cells of their own grid round mine
-        _fold_cells(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading, circles[b],
-                    -1, circle_radius, circle_reach, radius, c_side, c_nx, c_ny, c_start[b],
-                    c_members[b])
+        _fold_cells(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading, circles, b,
+                    -1, circle_radius, circle_reach, radius, c_side, c_nx, c_ny, c_start, c_members)
     else:
         for j in range(n_circles):
             _other(out, row, entry, w, half_w, sectors, ray_x, ray_y, px, py, heading,
@@ -131,43 +129,46 @@ def _robot(out, row, scratch, xy, ang, present, radius, reach, sectors, walls, c
               wx, wy, gap, gap, math.atan2(wy, wx) - heading, radius, reach)
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, **NO_NRT)
 def _rows(lo, hi, out, keep, xy, ang, present, radius, reach, sectors, walls, circles,
           circle_radius, circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
-          c_start, c_members):
-    """The readings of robots ``lo`` to ``hi`` (flat rows) but those kept."""
-    scratch = np.empty((3, sectors))  # once for them all: an allocation a robot cost more than its cones
+          c_start, c_members, scratch):
+    """The readings of robots ``lo`` to ``hi`` (flat rows) but those kept; ``scratch[3,
+    sectors]`` is room for the rays and their hits (once for them all: an allocation a robot,
+    or the runtime's reference counts, cost more than its cones)."""
+    ray_x, ray_y, entry = scratch[0], scratch[1], scratch[2]
     for row in range(lo, hi):
         if keep[row]:
             continue  # its last readings stay
-        out[row, :] = 0.0
-        _robot(out, row, scratch, xy, ang, present, radius, reach, sectors, walls, circles,
+        for s in range(sectors):
+            out[row, s] = 0.0
+        _robot(out, row, ray_x, ray_y, entry, xy, ang, present, radius, reach, sectors, walls, circles,
                circle_radius, circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
                c_start, c_members)
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, **NO_NRT)
 def _serial(out, keep, xy, ang, present, radius, reach, sectors, walls, circles,
             circle_radius, circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
-            c_start, c_members, threads):
-    # _parallel's arguments (``threads`` unused): cone_proximity calls either alike
+            c_start, c_members, threads, scratch):
+    # _parallel's arguments (``threads`` unused), and the scratch space: one call site serves both
     _rows(0, out.shape[0], out, keep, xy, ang, present, radius, reach, sectors, walls, circles,
           circle_radius, circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
-          c_start, c_members)
+          c_start, c_members, scratch)
 
 
 @numba.njit(parallel=True, cache=True, fastmath=False)
 def _parallel(out, keep, xy, ang, present, radius, reach, sectors, walls, circles,
               circle_radius, circle_reach, side, nx, ny, start, members, c_side, c_nx, c_ny,
-              c_start, c_members, threads):
+              c_start, c_members, threads, scratch):
     # flat over every robot of every world, so few worlds of many robots still share the cores,
     # in a few blocks a thread (each robot's readings are its own: any split gives the same)
     rows = out.shape[0]
     blocks = min(4 * threads, rows)
-    for k in prange(blocks):
+    for k in prange(blocks):  # each block its own scratch space (``scratch``: the serial kernel's)
         _rows(k * rows // blocks, (k + 1) * rows // blocks, out, keep, xy, ang, present, radius,
               reach, sectors, walls, circles, circle_radius, circle_reach, side, nx, ny, start,
-              members, c_side, c_nx, c_ny, c_start, c_members)
+              members, c_side, c_nx, c_ny, c_start, c_members, np.empty((3, sectors)))
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -238,8 +239,10 @@ _GRID_ABOVE = 32
 round its own (the same readings: the fold keeps each sector's maximum, in any order)."""
 
 _PARALLEL_ROWS = 512
-"""Robots (all worlds together) from which the kernel runs on numba's threads: for fewer,
-starting the threads costs more than the work (and far more on a busy machine)."""
+"""Robots (all worlds together) from which the kernel runs on numba's threads, when numba has
+more than one: for fewer, starting the threads costs more than the work (and far more on a
+busy machine). The serial kernel runs without numba's runtime (no reference counts: at 1000
+robots 0.96 -> 0.51 ms a call, one thread)."""
 
 
 def cone_proximity(pos: ArrayLike, angle: ArrayLike, radius: float, reach: float,
@@ -287,7 +290,8 @@ def cone_proximity(pos: ArrayLike, angle: ArrayLike, radius: float, reach: float
     walls = np.array([[1.0, 0.0, width - wall_inset], [0.0, 1.0, height - wall_inset],
                       [-1.0, 0.0, -wall_inset], [0.0, -1.0, -wall_inset]])
     out = np.zeros((angle.size, sectors))
-    kernel = _parallel if angle.size >= _PARALLEL_ROWS else _serial
+    threads = numba.get_num_threads()
+    kernel = _parallel if angle.size >= _PARALLEL_ROWS and threads > 1 else _serial
     side, nx, ny = 1.0, 0, 0
     if angle.shape[1] > _GRID_ABOVE:
         # a robot farther than 2·radius + reach reads nothing of another: cells that wide
@@ -312,7 +316,7 @@ def cone_proximity(pos: ArrayLike, angle: ArrayLike, radius: float, reach: float
             out = cache.out  # rewritten in place, but for the rows kept
     kernel(out, keep, pos, angle, alive, float(radius), float(reach), sectors, walls, circles,
            float(circle_radius), float(reflectivity) * float(reach), side, nx, ny, start, members,
-           c_side, c_nx, c_ny, c_start, c_members, numba.get_num_threads())
+           c_side, c_nx, c_ny, c_start, c_members, threads, np.empty((3, sectors)))
     if cache is not None:
         cache.out = out
         out = out.view()

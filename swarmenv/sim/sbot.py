@@ -182,7 +182,7 @@ class SBots:
             hit = out[:_overloaded(_IMPULSE, self._handles, limit, limit * lever, out)]
             # released in the order the grips formed (as the joints' dict holds them): a
             # removal reorders the space's joints, and so the solver's sums
-            gone = [int(i) for i in hit[np.argsort(self.since[hit])]]
+            gone = [int(i) for i in hit[np.argsort(self.since[hit])]] if len(hit) else []
         else:  # pragma: no cover
             gone = [i for i, (pivot, gear) in self._joints.items()
                     if pivot.impulse >= limit or gear.impulse >= limit * lever]

@@ -57,7 +57,7 @@ def entity_labels(gripping: np.ndarray, alive: np.ndarray) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _root(parent, x: int) -> int:
     while parent[x] != x:
         parent[x] = parent[parent[x]]  # path halving

@@ -7,6 +7,7 @@ import math
 import numba
 import numpy as np
 
+from swarmenv._jit import NO_NRT
 from swarmenv.sim.ground import FLOOR, HOLE, _within, cell_of, on_strip
 
 __all__: list[str] = []
@@ -26,7 +27,7 @@ def _clip(ax, ay, bx, by, cx, cy, radius, radius2):
     return t0, t1, disc > 0.0 and t1 > t0
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, **NO_NRT)
 def _gather(cx, cy, reach, x0, y0, side, nx, ny, start, members, out) -> int:
     """The members, once each and in ascending order, of the grid cells that the box of
     ``reach`` round (cx, cy) meets, into ``out``; how many."""
@@ -54,7 +55,7 @@ def _gather(cx, cy, reach, x0, y0, side, nx, ny, start, members, out) -> int:
     return n
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, **NO_NRT)
 def _stands(pts, n_pts, regs, n_regs, codes, rects, pips, n_pips, pipe_a, pipe_b, pipe_radius, out) -> int:
     """``out[j]``: whether the ground carries a robot at point ``pts[j]`` (no hole, no pipe's
     strip) for the first ``n_pts`` points, from the regions and pipes gathered round them:

@@ -20,6 +20,7 @@ import math
 import numba
 import numpy as np
 
+from swarmenv._jit import NO_NRT as _NO_NRT
 from swarmenv.sensing.angles import wrap
 from swarmenv.sim.ground import FLOOR, HOLE, LEFT_BAR, PIPE, REFLECTIVE, RIGHT_BAR, SENSOR_BEARINGS
 from swarmenv.swarmorph import state as S
@@ -70,11 +71,6 @@ def params(dt: float, bot, behaviour, object_at: int, wait: float) -> np.ndarray
                      p.hold_patience, p.scan_speed, p.scan_reach, p.object_approach, p.object_ignore,
                      p.helper_range, p.crowd_range, p.edge_patience, *p.leave_distance, *p.rest_time])
 
-
-_NO_NRT = {"_nrt": False} if hasattr(numba.core.cpu.CPUTargetOptions, "_nrt") else {}
-"""Numba's switch for compiling a helper without its runtime. The helpers allocate nothing,
-and without the runtime a call stops counting references to each row it is passed: the
-compiled steps took about twice as long with it (1000 robots: 0.61-0.81 -> 0.37-0.39 ms)."""
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)  # splitmix64's increment and mixers
 _MIX1, _MIX2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
@@ -799,12 +795,18 @@ def kernel_steps(obs, floats, ints, leds, ground, inbox, cam_at: int, k_seen: in
     ``inbox[b, i]`` counts the symbols its Python inbox holds. A camera entry becomes a point
     (:func:`_point`) only where a step reads it, as ``OnTerrain.leds`` computes it.
     """
-    f = np.empty(floats.shape[2])
-    n = np.empty(ints.shape[2], dtype=np.int64)
-    row_leds = np.empty(8, dtype=np.int8)
-    row_ground = np.empty(8, dtype=np.bool_)
-    act = np.empty(out.shape[2])
-    g = np.empty(4, dtype=np.int64)
+    _steps(obs, floats, ints, leds, ground, inbox, cam_at, k_seen, grip, k, out, handled,
+           np.empty(floats.shape[2]), np.empty(ints.shape[2], dtype=np.int64),
+           np.empty(8, dtype=np.int8), np.empty(8, dtype=np.bool_), np.empty(out.shape[2]),
+           np.empty(4, dtype=np.int64))
+
+
+@numba.njit(cache=True, **_NO_NRT)
+def _steps(obs, floats, ints, leds, ground, inbox, cam_at, k_seen, grip, k, out, handled, f, n,
+           row_leds, row_ground, act, g) -> None:
+    """:func:`kernel_steps` over robot after robot, in the scratch rows ``f``, ``n``,
+    ``row_leds``, ``row_ground``, ``act``, ``g`` (copied in and out element by element: no
+    runtime, so no reference counts on the views a robot takes)."""
     for b in range(obs.shape[0]):
         for i in range(obs.shape[1]):
             handled[b, i] = False
@@ -815,11 +817,15 @@ def kernel_steps(obs, floats, ints, leds, ground, inbox, cam_at: int, k_seen: in
             for s in range(4):
                 g[s] = int(np.rint(o[s]))
             cam = o[cam_at:cam_at + 4 * k_seen].reshape(k_seen, 4)
-            f[:] = floats[b, i]
-            n[:] = ints[b, i]
-            row_leds[:] = leds[b, i]
-            row_ground[:] = ground[b, i]
-            act[:] = 0.0
+            for q in range(f.shape[0]):
+                f[q] = floats[b, i, q]
+            for q in range(n.shape[0]):
+                n[q] = ints[b, i, q]
+            for s in range(8):
+                row_leds[s] = leds[b, i, s]
+                row_ground[s] = ground[b, i, s]
+            for q in range(act.shape[0]):
+                act[q] = 0.0
             act[11] = -1.0
             act[12] = -1.0
             if not _start(o, inbox[b, i], grip, n):
@@ -839,9 +845,13 @@ def kernel_steps(obs, floats, ints, leds, ground, inbox, cam_at: int, k_seen: in
             act[2] = 1.0 if n[S.GRIPPER] else 0.0
             for s in range(8):
                 act[3 + s] = row_leds[s]
-            floats[b, i] = f
-            ints[b, i] = n
-            leds[b, i] = row_leds
-            ground[b, i] = row_ground
-            out[b, i] = act
+            for q in range(f.shape[0]):
+                floats[b, i, q] = f[q]
+            for q in range(n.shape[0]):
+                ints[b, i, q] = n[q]
+            for s in range(8):
+                leds[b, i, s] = row_leds[s]
+                ground[b, i, s] = row_ground[s]
+            for q in range(act.shape[0]):
+                out[b, i, q] = act[q]
             handled[b, i] = True
