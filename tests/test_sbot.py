@@ -328,3 +328,26 @@ def test_the_newest_gripper_of_each_robot_is_the_last_grip_still_closed_on_it():
     for gone, newest in ((3, 1), (1, 2), (2, -1)):
         rig.bots.release(gone)
         assert rig.bots.newest_gripper().tolist() == [newest, -1, -1, -1]
+
+
+def test_a_gripper_closes_on_the_nearest_ring_of_a_robot_in_play():
+    """The compiled search for the ring nearest the tip is numpy's argmin of the gaps, robots
+    gone and the gripping robot itself left out; a tie goes to the lower index."""
+    from swarmenv.sim.sbot import _nearest_ring
+
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        n = int(rng.integers(2, 30))
+        pos = rng.uniform(0.0, 1.0, (n, 2))
+        pos[rng.integers(0, n)] = pos[rng.integers(0, n)]  # a tie now and then
+        gone = rng.random(n) < 0.2
+        me = int(rng.integers(0, n))
+        tip = rng.uniform(0.0, 1.0, 2)
+        gap = np.linalg.norm(pos - tip, axis=-1) - SPEC.radius
+        gap[me] = np.inf
+        gap[gone] = np.inf
+        j, got = _nearest_ring(pos, float(tip[0]), float(tip[1]), SPEC.radius, me, gone)
+        if np.isinf(gap).all():
+            assert j == -1
+        else:
+            assert (j, got) == (int(np.argmin(gap)), gap.min())

@@ -173,6 +173,11 @@ class WorldBatch:
         where = {int(v): k for k, v in enumerate(_body_ids(self.control_space))}
         self.ctrl_rows = np.array([[where[c.id] for c in w.controls] for w in self.worlds],
                                   dtype=np.intp).reshape(b, self.n_robots)
+        flat = self.ctrl_rows.ravel()
+        # the control rows in order, as pymunk keeps them for one world built alone: a slice
+        # then writes them (a fancy index copies through a gather, several times slower)
+        self._ctrl_slice = (slice(int(flat[0]), int(flat[0]) + flat.size)
+                            if flat.size and (np.diff(flat) == 1).all() else None)
         # rows[b, j]: native row of canonical body j (robots, then blocks) in world b.
         self.rows = np.zeros((b, self.n_robots + self.n_blocks), dtype=np.intp)
         self.reindex(range(b))
@@ -240,8 +245,13 @@ class WorldBatch:
 
     def drive(self, velocity: np.ndarray, angular_velocity: np.ndarray) -> None:
         """Set every robot's control-body velocity ``[B, R, 2]`` and spin ``[B, R]`` (one C call)."""
-        self._ctrl[self.ctrl_rows, _SVEL] = velocity
-        self._ctrl[self.ctrl_rows, _SAVEL] = angular_velocity
+        if self._ctrl_slice is not None:
+            rows = self._ctrl[self._ctrl_slice]
+            rows[:, _SVEL] = np.reshape(velocity, (-1, 2))
+            rows[:, _SAVEL] = np.reshape(angular_velocity, -1)
+        else:
+            self._ctrl[self.ctrl_rows, _SVEL] = velocity
+            self._ctrl[self.ctrl_rows, _SAVEL] = angular_velocity
         self._setter()
 
     def step(self, dt: float, substeps: int = 1, read: bool = False) -> None:

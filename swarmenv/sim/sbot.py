@@ -29,6 +29,35 @@ def _handle(joint: pymunk.Constraint) -> int:
 
 
 @numba.njit(cache=True)
+def _nearest_ring(pos, tx, ty, radius, me, gone):
+    """The robot whose ring is nearest the point (tx, ty), but robot ``me`` and the ``gone``,
+    and that gap: ``np.argmin`` of ``np.linalg.norm(pos - tip, axis=-1) - radius`` (the first
+    least, or the first NaN), ``(-1, inf)`` for none."""
+    best, best_gap = -1, np.inf
+    for k in range(pos.shape[0]):
+        if k == me or gone[k]:
+            continue
+        dx, dy = pos[k, 0] - tx, pos[k, 1] - ty
+        gap = np.sqrt(dx * dx + dy * dy) - radius
+        if gap != gap:
+            return k, gap
+        if best < 0 or gap < best_gap:
+            best, best_gap = k, gap
+    return best, best_gap
+
+
+@numba.njit(cache=True)
+def _newest(gripping, since, out) -> None:
+    """``out[j]``: the robot gripping robot ``j`` whose grip formed last (largest ``since``:
+    grips form one at a time, no two share one), −1 if none."""
+    out[:] = -1
+    for i in range(gripping.shape[0]):
+        j = gripping[i]
+        if j >= 0 and (out[j] < 0 or since[i] > since[out[j]]):
+            out[j] = i
+
+
+@numba.njit(cache=True)
 def _overloaded(impulse, handles, limit, torque_limit, out) -> int:
     """Robots whose grip (C joints ``handles[i]``: pivot, gear; 0 for none) took an impulse
     ``impulse(joint)`` of at least ``limit`` (pivot) or ``torque_limit`` (gear), into ``out``;
@@ -133,11 +162,9 @@ class SBots:
         if self.gripping[i] >= 0 or self.gone[i]:
             return -1
         tip = self.tips(pos[i], angle[i])
-        gap = np.linalg.norm(pos - tip, axis=-1) - self.spec.radius
-        gap[i] = np.inf
-        gap[self.gone] = np.inf
-        j = int(np.argmin(gap))
-        if gap[j] > self.spec.grip_tolerance:
+        j, gap = _nearest_ring(np.ascontiguousarray(pos, dtype=np.float64), float(tip[0]), float(tip[1]),
+                               self.spec.radius, i, self.gone)
+        if j < 0 or gap > self.spec.grip_tolerance:
             return -1
         # the grip point is where the tip meets j's ring
         d = tip - pos[j]
@@ -208,14 +235,8 @@ class SBots:
 
     def newest_gripper(self) -> np.ndarray:
         """For each robot, the robot that gripped it last, −1 if none ``[n]``."""
-        out = np.full(self.n, -1, dtype=np.int64)
-        grips = np.flatnonzero(self.gripping >= 0)
-        # by gripped robot, then by when (grips form one at a time: no two share a ``since``)
-        order = grips[np.lexsort((self.since[grips], self.gripping[grips]))]
-        held = self.gripping[order]
-        last = np.ones(len(held), dtype=bool)  # each gripped robot's newest grip
-        last[:-1] = held[1:] != held[:-1]
-        out[held[last]] = order[last]
+        out = np.empty(self.n, dtype=np.int64)
+        _newest(self.gripping, self.since, out)
         return out
 
     def pairs(self) -> list[tuple[int, int]]:
