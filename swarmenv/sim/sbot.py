@@ -135,8 +135,7 @@ class SBots:
     def __init__(self, world: World, spec: SBotSpec, n: int) -> None:
         self.world, self.spec, self.n = world, spec, n
         self.first = len(world.robots)
-        for _ in range(n):
-            world.add_robot(spec.robot)
+        world.add_robots(spec.robot, n)
         self.gripping = np.full(n, -1, dtype=np.int64)
         self.slot = np.full(n, -1, dtype=np.int64)  # slot index filled (0..6), −1 for no slot
         self.leds = np.zeros((n, 8), dtype=np.int8)  # colour code of each ring sector

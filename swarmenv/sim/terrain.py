@@ -200,7 +200,6 @@ def make_world(terrain: Terrain, bot: SBotSpec = _BOT,
     cfg = terrain.config
     world = World(cfg.length, cfg.width, control_space=control_space)
     force = object_friction(cfg, bot)
-    for xy in terrain.objects:
-        world.add_disc(cfg.object_diameter / 2, cfg.object_mass, (float(xy[0]), float(xy[1])),
-                       force, force * cfg.object_torque_arm, cfg.object_surface_friction)
+    world.add_discs(cfg.object_diameter / 2, cfg.object_mass, len(terrain.objects), force,
+                    force * cfg.object_torque_arm, cfg.object_surface_friction, terrain.objects)
     return world

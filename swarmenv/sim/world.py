@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import pymunk
 
 __all__ = ["RobotSpec", "World"]
+
+
+Poses = Sequence | None
+"""Positions ``[n, 2]`` or angles ``[n]`` of bodies to add, or ``None`` (the origin, facing +x)."""
 
 
 @dataclass(frozen=True)
@@ -70,66 +75,97 @@ class World:
         Without a pose the robot starts at the origin; batches place many robots at once
         with :meth:`swarmenv.sim.batch.WorldBatch.place`, which is much faster.
         """
-        body = pymunk.Body(spec.mass, pymunk.moment_for_circle(spec.mass, 0.0, spec.radius))
-        if position is not None:
-            body.position = position
-        if angle is not None:
-            body.angle = angle
-        shape = pymunk.Circle(body, spec.radius)
-        shape.friction = spec.friction
+        return self.add_robots(spec, 1, _one(position), _one(angle)).start
+
+    def add_robots(self, spec: RobotSpec, n: int, positions: Poses = None, angles: Poses = None) -> range:
+        """Add ``n`` robots and their control bodies (at ``positions`` ``[n, 2]`` and
+        ``angles`` ``[n]``, else at the origin facing +x); returns their indices.
+
+        The same space as ``n`` calls of :meth:`add_robot`, added in the same order (so it
+        steps the same), but each kind of part is made for all robots before the next:
+        adding to a space allocates between parts made one robot at a time and scatters
+        them over the heap, while made kind by kind each kind's C structs lie side by side
+        and the solver, walking them all every sub-step, misses the cache far less (the
+        1000-robot terrain's physics: 2.6-2.9 -> 2.0 ms a step).
+        """
+        moment = pymunk.moment_for_circle(spec.mass, 0.0, spec.radius)
+        bodies = _posed([pymunk.Body(spec.mass, moment) for _ in range(n)], positions, angles)
+        shapes = [pymunk.Circle(body, spec.radius) for body in bodies]
         # the control body's pose never matters: its joints act at the centres, bias-free
-        control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-        pivot = pymunk.PivotJoint(control, body, (0, 0), (0, 0))
-        pivot.max_bias = 0.0
-        pivot.max_force = spec.max_force
-        gear = pymunk.GearJoint(control, body, 0.0, 1.0)
-        gear.max_bias = 0.0
-        # A wheel pushing with max_force at half the wheel base bounds the turning torque.
-        gear.max_force = spec.max_force * spec.wheel_base / 2
-        self.control_space.add(control)
-        self.space.add(body, shape, pivot, gear)
-        self._joints.update((pivot, gear))
-        self.robots.append(body)
-        self.controls.append(control)
-        self.drives.append((pivot, gear))
-        return len(self.robots) - 1
+        controls = [pymunk.Body(body_type=pymunk.Body.KINEMATIC) for _ in range(n)]
+        pivots = [pymunk.PivotJoint(c, b, (0, 0), (0, 0)) for c, b in zip(controls, bodies, strict=True)]
+        gears = [pymunk.GearJoint(c, b, 0.0, 1.0) for c, b in zip(controls, bodies, strict=True)]
+        first = len(self.robots)
+        for body, shape, control, pivot, gear in zip(bodies, shapes, controls, pivots, gears, strict=True):
+            shape.friction = spec.friction
+            pivot.max_bias = 0.0
+            pivot.max_force = spec.max_force
+            gear.max_bias = 0.0
+            # A wheel pushing with max_force at half the wheel base bounds the turning torque.
+            gear.max_force = spec.max_force * spec.wheel_base / 2
+            self.control_space.add(control)
+            self.space.add(body, shape, pivot, gear)
+            self._joints.update((pivot, gear))
+            self.drives.append((pivot, gear))
+        self.robots += bodies
+        self.controls += controls
+        return range(first, len(self.robots))
 
     def add_block(self, size: float, mass: float, position: tuple[float, float] | None,
                   angle: float | None, friction_force: float, friction_torque: float,
                   surface_friction: float = 0.5) -> int:
         """Add a square block held by ground friction; returns the block's index."""
-        body = pymunk.Body(mass, pymunk.moment_for_box(mass, (size, size)))
-        return self._add_held(body, pymunk.Poly.create_box(body, (size, size)), position, angle,
-                              friction_force, friction_torque, surface_friction)
+        return self.add_blocks(size, mass, [friction_force], [friction_torque], surface_friction,
+                               _one(position), _one(angle)).start
+
+    def add_blocks(self, size: float, mass: float, friction_forces: Sequence[float],
+                   friction_torques: Sequence[float], surface_friction: float = 0.5,
+                   positions: Poses = None, angles: Poses = None) -> range:
+        """Add square blocks held by ground friction, one a friction force and torque, made
+        kind by kind as in :meth:`add_robots`; returns their indices among the blocks."""
+        moment = pymunk.moment_for_box(mass, (size, size))
+        bodies = _posed([pymunk.Body(mass, moment) for _ in friction_forces], positions, angles)
+        shapes = [pymunk.Poly.create_box(body, (size, size)) for body in bodies]
+        return self._add_held(bodies, shapes, friction_forces, friction_torques, surface_friction)
 
     def add_disc(self, radius: float, mass: float, position: tuple[float, float] | None,
                  friction_force: float, friction_torque: float,
                  surface_friction: float = 0.5) -> int:
         """Add a round object held by ground friction; returns its index among the blocks."""
-        body = pymunk.Body(mass, pymunk.moment_for_circle(mass, 0.0, radius))
-        return self._add_held(body, pymunk.Circle(body, radius), position, None,
-                              friction_force, friction_torque, surface_friction)
+        return self.add_discs(radius, mass, 1, friction_force, friction_torque, surface_friction,
+                              _one(position)).start
 
-    def _add_held(self, body: pymunk.Body, shape: pymunk.Shape,
-                  position: tuple[float, float] | None, angle: float | None,
-                  friction_force: float, friction_torque: float, surface_friction: float) -> int:
-        """Add a body whose ground friction ties it to the static body (see the class)."""
-        if position is not None:
-            body.position = position
-        if angle is not None:
-            body.angle = angle
-        shape.friction = surface_friction
+    def add_discs(self, radius: float, mass: float, n: int, friction_force: float,
+                  friction_torque: float, surface_friction: float = 0.5,
+                  positions: Poses = None) -> range:
+        """Add ``n`` round objects held by ground friction, made kind by kind as in
+        :meth:`add_robots`; returns their indices among the blocks."""
+        moment = pymunk.moment_for_circle(mass, 0.0, radius)
+        bodies = _posed([pymunk.Body(mass, moment) for _ in range(n)], positions, None)
+        shapes = [pymunk.Circle(body, radius) for body in bodies]
+        return self._add_held(bodies, shapes, [friction_force] * n, [friction_torque] * n,
+                              surface_friction)
+
+    def _add_held(self, bodies: list[pymunk.Body], shapes: list[pymunk.Shape],
+                  forces: Sequence[float], torques: Sequence[float], surface_friction: float) -> range:
+        """Add bodies whose ground friction ties them to the static body (see the class)."""
+        if not len(forces) == len(torques):
+            raise ValueError(f"{len(forces)} friction forces need as many torques; got {len(torques)}")
         static = self.space.static_body
-        pivot = pymunk.PivotJoint(static, body, (0, 0), (0, 0))
-        pivot.max_bias = 0.0
-        pivot.max_force = friction_force
-        gear = pymunk.GearJoint(static, body, 0.0, 1.0)
-        gear.max_bias = 0.0
-        gear.max_force = friction_torque
-        self.space.add(body, shape, pivot, gear)
-        self._joints.update((pivot, gear))
-        self.blocks.append(body)
-        return len(self.blocks) - 1
+        pivots = [pymunk.PivotJoint(static, body, (0, 0), (0, 0)) for body in bodies]
+        gears = [pymunk.GearJoint(static, body, 0.0, 1.0) for body in bodies]
+        first = len(self.blocks)
+        for body, shape, pivot, gear, force, torque in zip(bodies, shapes, pivots, gears, forces, torques,
+                                                           strict=True):
+            shape.friction = surface_friction
+            pivot.max_bias = 0.0
+            pivot.max_force = force
+            gear.max_bias = 0.0
+            gear.max_force = torque
+            self.space.add(body, shape, pivot, gear)
+            self._joints.update((pivot, gear))
+        self.blocks += bodies
+        return range(first, len(self.blocks))
 
     def add_obstacle(self, xy: tuple[float, float], radius: float) -> None:
         """A static round obstacle."""
@@ -201,3 +237,21 @@ class World:
         h = dt / substeps
         for _ in range(substeps):
             self.space.step(h)
+
+
+def _one(value) -> list | None:
+    return None if value is None else [value]
+
+
+def _posed(bodies: list[pymunk.Body], positions: Poses, angles: Poses) -> list[pymunk.Body]:
+    """``bodies`` put at their poses, before they are added: where a shape enters the space's
+    spatial index shapes the index, and so the order contacts are solved in."""
+    for name, values in (("positions", positions), ("angles", angles)):
+        if values is not None and len(values) != len(bodies):
+            raise ValueError(f"{len(bodies)} bodies need {len(bodies)} {name}; got {len(values)}")
+    for k, body in enumerate(bodies):
+        if positions is not None:
+            body.position = (float(positions[k][0]), float(positions[k][1]))
+        if angles is not None:
+            body.angle = float(angles[k])
+    return bodies

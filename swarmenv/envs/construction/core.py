@@ -126,12 +126,10 @@ class ConstructionCore:
         cfg = self.config
         world = World(cfg.width, cfg.height, iterations=cfg.solver_iterations,
                       wall_thickness=cfg.wall_radius, control_space=controls)
-        for t in layout.block_type:  # poses are set for all worlds at once afterwards
-            force = (cfg.needs[t] - cfg.friction_margin) * cfg.robot_force
-            world.add_block(cfg.block_size, cfg.block_mass, None, None, force,
-                            force * cfg.friction_torque_arm)
-        for _ in range(len(layout.robot_xy)):
-            world.add_robot(self.robot_spec)
+        # poses are set for all worlds at once afterwards
+        force = [(cfg.needs[t] - cfg.friction_margin) * cfg.robot_force for t in layout.block_type]
+        world.add_blocks(cfg.block_size, cfg.block_mass, force, [f * cfg.friction_torque_arm for f in force])
+        world.add_robots(self.robot_spec, len(layout.robot_xy))
         return world
 
     @staticmethod

@@ -68,8 +68,7 @@ class FormationCore:
                 w = World(cfg.arena_side, cfg.arena_side, control_space=controls, walls=cfg.walls)
                 for x, y, r in cfg.obstacles:
                     w.add_obstacle((centre + x, centre + y), r)
-                for _ in range(self.n_robots):
-                    w.add_robot(self.spec)
+                w.add_robots(self.spec, self.n_robots)
                 worlds.append(w)
             self.io = WorldBatch(worlds)
         zeros = np.zeros((self.n_worlds, self.n_robots))
