@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pymunk
 import pytest
 
 from swarmenv.sim.world import RobotSpec, World
@@ -63,3 +64,23 @@ def test_bodies_added_with_the_wrong_number_of_poses_or_frictions_name_the_count
     with pytest.raises(ValueError, match="2 friction forces need as many torques; got 1"):
         world.add_blocks(0.2, 0.5, [1.0, 1.0], [0.1])
     assert world.robots == [] and world.blocks == [] and len(world.space.bodies) == 0
+
+
+def test_velocity_only_joints_skip_their_error_bias_and_act_to_the_bit_as_with_pymunks_default():
+    rng = np.random.default_rng(5)
+    robot_xy, robot_angle = _crowd(rng, 12)
+    disc_xy, _ = _crowd(rng, 4)
+    worlds = []
+    for _ in range(2):
+        w = World(2.0, 2.0)
+        w.add_robots(SPEC, 12, robot_xy, robot_angle)
+        w.add_discs(0.1, 0.4, 4, 2.0, 0.2, positions=disc_xy)
+        worlds.append(w)
+    default = pymunk.PivotJoint(pymunk.Body(), pymunk.Body(), (0, 0)).error_bias
+    joints = list(worlds[1].space.constraints)
+    assert len(joints) == 2 * 16 and all(j.error_bias == 0.0 and j.max_bias == 0.0 for j in joints)
+    for j in joints:
+        j.error_bias = default  # as pymunk makes them
+    a, b = _run(worlds[0], np.random.default_rng(2)), _run(worlds[1], np.random.default_rng(2))
+    assert np.abs(a[-1] - a[0]).max() > 0.1
+    np.testing.assert_array_equal(a, b)

@@ -98,9 +98,8 @@ class World:
         first = len(self.robots)
         for body, shape, control, pivot, gear in zip(bodies, shapes, controls, pivots, gears, strict=True):
             shape.friction = spec.friction
-            pivot.max_bias = 0.0
+            _bias_free(pivot, gear)
             pivot.max_force = spec.max_force
-            gear.max_bias = 0.0
             # A wheel pushing with max_force at half the wheel base bounds the turning torque.
             gear.max_force = spec.max_force * spec.wheel_base / 2
             self.control_space.add(control)
@@ -158,9 +157,8 @@ class World:
         for body, shape, pivot, gear, force, torque in zip(bodies, shapes, pivots, gears, forces, torques,
                                                            strict=True):
             shape.friction = surface_friction
-            pivot.max_bias = 0.0
+            _bias_free(pivot, gear)
             pivot.max_force = force
-            gear.max_bias = 0.0
             gear.max_force = torque
             self.space.add(body, shape, pivot, gear)
             self._joints.update((pivot, gear))
@@ -237,6 +235,19 @@ class World:
         h = dt / substeps
         for _ in range(substeps):
             self.space.step(h)
+
+
+def _bias_free(*joints: pymunk.Constraint) -> None:
+    """Joints that only cancel velocity: ``max_bias = 0`` clamps their error correction away.
+
+    Chipmunk still works out every joint's correction rate, ``1 − error_bias ** dt``, each
+    sub-step before clamping it: with ``error_bias = 0`` that power is a shortcut (``pow``
+    returns 0 at once) instead of a full one, and, the rate being clamped to nothing either
+    way, the joint acts to the bit as before (a pivot's zero bias keeps the signs its error
+    gave it, a gear's is always +0)."""
+    for joint in joints:
+        joint.max_bias = 0.0
+        joint.error_bias = 0.0
 
 
 def _one(value) -> list | None:
