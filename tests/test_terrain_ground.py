@@ -13,7 +13,6 @@ from swarmenv.sim.sbot import SBotSpec
 from swarmenv.sim.terrain import (
     build_terrain,
     light_bearing,
-    light_cues,
     make_world,
     object_friction,
     scalable_config,
@@ -113,19 +112,6 @@ def test_light_bearing_is_relative_to_the_heading():
     got = light_bearing(pos, angle, T.light)
     np.testing.assert_allclose(got, [0.0, -math.pi / 2, math.pi / 4, -math.pi / 4, -math.pi], atol=1e-12)
     assert ((got >= -math.pi) & (got < math.pi)).all()
-
-
-@pytest.mark.parametrize("line", [False, True])
-def test_light_cues_are_cos_and_sin_of_the_light_bearing_bit_for_bit(line: bool):
-    t = build_terrain(dataclasses.replace(CFG, light_line=line))
-    rng = np.random.default_rng(7)
-    pos = rng.uniform(-1.0, 10.0, (3, 500, 2))
-    angle = rng.uniform(-40.0, 40.0, (3, 500))  # far outside one turn too: wrap's slow path
-    pos[0, :3] = [[t.light[0], t.light[1]], [np.nan, 1.0], [t.light[0] + 1.0, t.light[1]]]
-    bearing = light_bearing(pos, angle, t.light_for(pos))
-    want = np.stack([np.cos(bearing), np.sin(bearing)], -1)
-    got = light_cues(t, pos, angle)
-    assert got.shape == (3, 500, 2) and got.tobytes() == want.tobytes()
 
 
 def test_regions_paint_in_order_and_pipes_end_square():

@@ -45,7 +45,7 @@ def test_robots_discs_and_blocks_added_at_once_step_as_added_one_by_one():
 
     many = World(2.0, 2.0)
     assert many.add_robots(SPEC, 12, robot_xy, robot_angle) == range(12)
-    assert many.add_discs(0.1, 0.4, 5, 2.0, 0.2, positions=disc_xy) == range(5)
+    assert many.add_discs(0.1, 0.4, disc_xy, 2.0, 0.2) == range(5)
     assert many.add_blocks(0.2, 0.5, forces, torques, positions=block_xy, angles=block_angle) == range(5, 8)
 
     a, b = _run(one, np.random.default_rng(9)), _run(many, np.random.default_rng(9))
@@ -74,7 +74,7 @@ def test_velocity_only_joints_skip_their_error_bias_and_act_to_the_bit_as_with_p
     for _ in range(2):
         w = World(2.0, 2.0)
         w.add_robots(SPEC, 12, robot_xy, robot_angle)
-        w.add_discs(0.1, 0.4, 4, 2.0, 0.2, positions=disc_xy)
+        w.add_discs(0.1, 0.4, disc_xy, 2.0, 0.2)
         worlds.append(w)
     default = pymunk.PivotJoint(pymunk.Body(), pymunk.Body(), (0, 0)).error_bias
     joints = list(worlds[1].space.constraints)

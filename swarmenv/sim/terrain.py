@@ -7,17 +7,14 @@ import itertools
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 import pymunk
 
-from swarmenv._jit import NO_NRT
-from swarmenv.sensing.angles import wrap
 from swarmenv.sim.ground import HOLE, LEFT_BAR, REFLECTIVE, RIGHT_BAR, GroundMap, Rect
 from swarmenv.sim.sbot import SBotSpec
 from swarmenv.sim.world import World
 
-__all__ = ["Terrain", "TerrainConfig", "build_terrain", "light_bearing", "light_cues", "make_world",
+__all__ = ["Terrain", "TerrainConfig", "build_terrain", "light_bearing", "make_world",
            "object_friction", "scalable_config"]
 
 _BOT = SBotSpec()
@@ -190,29 +187,6 @@ def light_bearing(pos: np.ndarray, angle: np.ndarray, light: np.ndarray) -> np.n
     return (b + np.pi) % (2 * np.pi) - np.pi
 
 
-def light_cues(terrain: Terrain, pos: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Cos and sin ``[B, R, 2]`` of the bearing of ``terrain``'s light from robots at ``pos
-    [B, R, 2]`` heading ``angle [B, R]``: those of :func:`light_bearing` with
-    :meth:`Terrain.light_for`, bit for bit, in one compiled pass (the light sensor's reading)."""
-    pos = np.ascontiguousarray(pos, dtype=np.float64)
-    angle = np.ascontiguousarray(angle, dtype=np.float64)
-    out = np.empty((*angle.shape, 2))
-    _cues(pos.reshape(-1, 2), angle.reshape(-1), float(terrain.light[0]), float(terrain.light[1]),
-          bool(terrain.config.light_line), out.reshape(-1, 2))
-    return out
-
-
-@numba.njit(cache=True, fastmath=False, **NO_NRT)
-def _cues(pos, angle, light_x, light_y, line, out) -> None:
-    for i in range(angle.shape[0]):
-        # light_bearing's arithmetic: the light less the position, its angle less the heading
-        dx = light_x - pos[i, 0]
-        dy = (pos[i, 1] if line else light_y) - pos[i, 1]
-        b = wrap(math.atan2(dy, dx) - angle[i])
-        out[i, 0] = math.cos(b)
-        out[i, 1] = math.sin(b)
-
-
 def object_friction(cfg: TerrainConfig, bot: SBotSpec = _BOT) -> float:
     """Ground friction of an object (N): ``object_needs`` s-bots pushing at full force move
     it, one fewer cannot."""
@@ -226,6 +200,6 @@ def make_world(terrain: Terrain, bot: SBotSpec = _BOT,
     cfg = terrain.config
     world = World(cfg.length, cfg.width, control_space=control_space)
     force = object_friction(cfg, bot)
-    world.add_discs(cfg.object_diameter / 2, cfg.object_mass, len(terrain.objects), force,
-                    force * cfg.object_torque_arm, cfg.object_surface_friction, terrain.objects)
+    world.add_discs(cfg.object_diameter / 2, cfg.object_mass, terrain.objects, force,
+                    force * cfg.object_torque_arm, cfg.object_surface_friction)
     return world

@@ -131,17 +131,17 @@ class World:
                  friction_force: float, friction_torque: float,
                  surface_friction: float = 0.5) -> int:
         """Add a round object held by ground friction; returns its index among the blocks."""
-        return self.add_discs(radius, mass, 1, friction_force, friction_torque, surface_friction,
-                              _one(position)).start
+        at = (0.0, 0.0) if position is None else position  # a new body's own place
+        return self.add_discs(radius, mass, [at], friction_force, friction_torque, surface_friction).start
 
-    def add_discs(self, radius: float, mass: float, n: int, friction_force: float,
-                  friction_torque: float, surface_friction: float = 0.5,
-                  positions: Poses = None) -> range:
-        """Add ``n`` round objects held by ground friction, made kind by kind as in
-        :meth:`add_robots`; returns their indices among the blocks."""
+    def add_discs(self, radius: float, mass: float, positions: Sequence, friction_force: float,
+                  friction_torque: float, surface_friction: float = 0.5) -> range:
+        """Add round objects at ``positions`` ``[n, 2]``, held by ground friction, made kind by
+        kind as in :meth:`add_robots`; returns their indices among the blocks."""
         moment = pymunk.moment_for_circle(mass, 0.0, radius)
-        bodies = _posed([pymunk.Body(mass, moment) for _ in range(n)], positions, None)
+        bodies = _posed([pymunk.Body(mass, moment) for _ in positions], positions, None)
         shapes = [pymunk.Circle(body, radius) for body in bodies]
+        n = len(bodies)
         return self._add_held(bodies, shapes, [friction_force] * n, [friction_torque] * n,
                               surface_friction)
 

@@ -12,7 +12,7 @@ from swarmenv.sensing.proximity import cone_proximity
 from swarmenv.sim.batch import WorldBatch
 from swarmenv.sim.ground import SensorCache
 from swarmenv.sim.support import Falls
-from swarmenv.sim.terrain import build_terrain, light_cues, make_world
+from swarmenv.sim.terrain import build_terrain, light_bearing, make_world
 from swarmenv.sim.world import World
 
 __all__ = ["TERRAIN_ACTION_SIZE", "TerrainCore"]
@@ -123,7 +123,8 @@ class TerrainCore(AssemblyCore):
                                            cache=self._under)
 
     def _light(self) -> np.ndarray:
-        return light_cues(self.terrain, self.pos, self.angle)
+        bearing = light_bearing(self.pos, self.angle, self.terrain.light_for(self.pos))
+        return np.stack([np.cos(bearing), np.sin(bearing)], -1)
 
     def _proximity(self) -> np.ndarray:
         """The 8 proximity cones ``[B, R, 8]``: standing robots, the walls and the objects."""
